@@ -1,0 +1,49 @@
+"""SweepField-v0: the on-line sweeping task of the LCRS paper as a Gymnasium environment.
+
+Importing this package registers ``SweepField-v0``; ``gym.make("sweep_env:SweepField-v0")``
+works without a prior import.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from sweep_env.config import SweepConfig
+from sweep_env.env import ACTION_NAMES, FORWARD, ROTATE_LEFT, ROTATE_RIGHT, SweepFieldEnv
+from sweep_env.layout import LayoutError
+from sweep_env.sensors import (
+    N_STATES,
+    N_STATES_NO_ALPHA,
+    Observation,
+    decode_obs,
+    describe_obs,
+    encode_obs,
+)
+from sweep_env.wrappers import HideSweptFlag
+
+ENV_ID = "SweepField-v0"
+# A uniform-random policy needs a median of about 27k steps for 80 % on the default field
+# (benchmarks/random_episode_length.py); 100k leaves it room and still bounds runaway episodes.
+MAX_EPISODE_STEPS = 100_000
+
+if ENV_ID not in registry:  # idempotent: safe to import twice, and in subprocesses
+    register(id=ENV_ID, entry_point="sweep_env.env:SweepFieldEnv", max_episode_steps=MAX_EPISODE_STEPS)
+
+__all__ = [
+    "ACTION_NAMES",
+    "ENV_ID",
+    "FORWARD",
+    "MAX_EPISODE_STEPS",
+    "N_STATES",
+    "N_STATES_NO_ALPHA",
+    "ROTATE_LEFT",
+    "ROTATE_RIGHT",
+    "HideSweptFlag",
+    "LayoutError",
+    "Observation",
+    "SweepConfig",
+    "SweepFieldEnv",
+    "decode_obs",
+    "describe_obs",
+    "encode_obs",
+]

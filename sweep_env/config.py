@@ -1,0 +1,153 @@
+"""Validated configuration of ``SweepField-v0``: every keyword of ``gym.make``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from numbers import Integral, Real
+from typing import Any
+
+import numpy as np
+
+DEFAULT_FIELD_SIZE = 400
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, Integral) and not isinstance(v, bool)
+
+
+def _is_real(v: Any) -> bool:
+    return isinstance(v, Real) and not isinstance(v, bool) and math.isfinite(float(v))
+
+
+def check_int(name: str, v: Any, lo: int, hi: int | None = None) -> int:
+    """Return ``v`` as int or raise ValueError naming ``name`` and the range [lo, hi]."""
+    rng = f"[{lo}, {hi}]" if hi is not None else f">= {lo}"
+    if not _is_int(v) or v < lo or (hi is not None and v > hi):
+        raise ValueError(f"{name} must be an integer {rng}, got {v!r}")
+    return int(v)
+
+
+def check_real(name: str, v: Any, lo: float, hi: float | None = None, *, lo_open: bool = False) -> float:
+    """Return ``v`` as float or raise ValueError naming ``name`` and the range."""
+    left = "(" if lo_open else "["
+    rng = f"in {left}{lo}, {hi}]" if hi is not None else (f"> {lo}" if lo_open else f">= {lo}")
+    ok = _is_real(v) and (v > lo if lo_open else v >= lo) and (hi is None or v <= hi)
+    if not ok:
+        raise ValueError(f"{name} must be a finite number {rng}, got {v!r}")
+    return float(v)
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """Parameters of the sweeping task (paper section IV; NOTES.md for the open ones).
+
+    Lengths are in pixels (raster cells). Every field is validated at
+    construction and a bad value raises ``ValueError`` naming the parameter
+    and its allowed range.
+    """
+
+    field_size: int | None = None
+    """Side of the square free field inside the walls; 400 unless ``layout`` fixes it."""
+    n_obstacles: int = 11
+    obstacle_size: tuple[int, int] = (20, 80)
+    """Inclusive range of each obstacle side, drawn uniformly as integers."""
+    robot_radius: int = 10
+    step_length: float = 10.0
+    start_heading: int = 0
+    """0 = east (+x), counter-clockwise in 45 degree steps (2 = north, up on screen)."""
+    close_range: float = 20.0
+    far_range: float = 60.0
+    theta: float = 1.0
+    """Eq. (2): alpha = 1 when the swept fraction S'_t of the front field is >= theta."""
+    coverage_goal: float = 0.8
+    layout_seed: int | None = None
+    layout: Any = field(default=None, compare=False)
+    """Custom map: ASCII string ('#' obstacle, '.' free) or 2-D bool array, one entry per cell."""
+    layout_cell_size: int = 10
+    """Pixels per character/element of a custom ``layout``."""
+    sensor_noise: float = 0.0
+    """Std (px) of Gaussian noise added to each sensor distance."""
+    motion_noise: float | tuple[float, float] = 0.0
+    """(step-length std in px, heading-drift std in degrees); a number s means (s, s)."""
+    swept_flip_prob: float = 0.0
+    """Probability that the observed alpha is the opposite of the true one."""
+    max_layout_attempts: int = 20
+    """Random layouts drawn before giving up with a LayoutError."""
+    min_working_fraction: float = 0.25
+    """Random layouts whose working field is below this fraction of the field are redrawn."""
+    render_scale: int = 1
+    render_fps: int = 30
+    obstacle_grid: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+    """Parsed ``layout`` as a bool array in pixels (True = obstacle), or None."""
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        if self.layout is not None:
+            from sweep_env.layout import parse_layout  # avoid an import cycle
+
+            cell = check_int("layout_cell_size", self.layout_cell_size, 1, 100)
+            grid = parse_layout(self.layout, cell)
+            h, w = grid.shape
+            if self.field_size is not None and self.field_size != w:
+                raise ValueError(
+                    f"field_size={self.field_size!r} contradicts layout, which is {w} px wide "
+                    f"({w // cell} cells of layout_cell_size={cell}); leave field_size unset"
+                )
+            if self.layout_seed is not None:
+                raise ValueError("layout_seed cannot be combined with layout (a custom map is fixed)")
+            if self.n_obstacles != 11 or tuple(self.obstacle_size) != (20, 80):
+                raise ValueError("n_obstacles and obstacle_size cannot be combined with layout")
+            set_(self, "obstacle_grid", grid)
+            set_(self, "field_size", w)
+        else:
+            fs = DEFAULT_FIELD_SIZE if self.field_size is None else self.field_size
+            set_(self, "field_size", check_int("field_size", fs, 50, 4000))
+            check_int("layout_cell_size", self.layout_cell_size, 1, 100)
+        fs = self.field_size
+        set_(self, "n_obstacles", check_int("n_obstacles", self.n_obstacles, 0, 10_000))
+        try:
+            lo, hi = self.obstacle_size
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"obstacle_size must be a pair (min, max) of integers, got {self.obstacle_size!r}"
+            ) from None
+        lo = check_int("obstacle_size[0]", lo, 1, fs)
+        hi = check_int("obstacle_size[1]", hi, lo, fs)
+        set_(self, "obstacle_size", (lo, hi))
+        r = check_int("robot_radius", self.robot_radius, 1, fs // 4)
+        # A step longer than the robot's diameter could jump over a thin obstacle.
+        set_(self, "step_length", check_real("step_length", self.step_length, 1.0, 2.0 * r))
+        set_(self, "start_heading", check_int("start_heading", self.start_heading, 0, 7))
+        cr = check_real("close_range", self.close_range, 0.0, lo_open=True)
+        check_real("far_range", self.far_range, cr, lo_open=True)
+        set_(self, "close_range", cr)
+        set_(self, "far_range", float(self.far_range))
+        set_(self, "theta", check_real("theta", self.theta, 0.0, 1.0))
+        set_(self, "coverage_goal", check_real("coverage_goal", self.coverage_goal, 0.0, 1.0, lo_open=True))
+        if self.layout_seed is not None:
+            set_(self, "layout_seed", check_int("layout_seed", self.layout_seed, 0, 2**63 - 1))
+        set_(self, "sensor_noise", check_real("sensor_noise", self.sensor_noise, 0.0))
+        mn = self.motion_noise
+        if _is_real(mn):
+            mn = (mn, mn)
+        try:
+            a, b = mn
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"motion_noise must be a number >= 0 or a pair (length_std_px, heading_std_deg), got {mn!r}"
+            ) from None
+        set_(
+            self,
+            "motion_noise",
+            (check_real("motion_noise[0]", a, 0.0), check_real("motion_noise[1]", b, 0.0, 180.0)),
+        )
+        set_(self, "swept_flip_prob", check_real("swept_flip_prob", self.swept_flip_prob, 0.0, 1.0))
+        set_(self, "max_layout_attempts", check_int("max_layout_attempts", self.max_layout_attempts, 1, 10_000))
+        set_(self, "min_working_fraction", check_real("min_working_fraction", self.min_working_fraction, 0.0, 1.0))
+        set_(self, "render_scale", check_int("render_scale", self.render_scale, 1, 16))
+        set_(self, "render_fps", check_int("render_fps", self.render_fps, 1, 1000))
+
+    @property
+    def noisy_motion(self) -> bool:
+        return self.motion_noise != (0.0, 0.0)

@@ -1,0 +1,108 @@
+"""Drawing, kept apart from the dynamics: numpy frames and an optional pygame window."""
+
+from __future__ import annotations
+
+import contextlib
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from sweep_env import geometry
+
+if TYPE_CHECKING:
+    from sweep_env.env import SweepFieldEnv
+
+BORDER = 4  # px of wall drawn around the field
+COLORS = {
+    "wall": (70, 70, 75),
+    "unswept": (250, 250, 245),
+    "swept": (150, 190, 230),
+    "unreachable": (205, 200, 185),
+    "robot": (210, 60, 50),
+    "heading": (255, 255, 255),
+}
+RAY_COLORS = ((60, 170, 80), (240, 160, 30), (220, 30, 30))  # none, far, close
+
+
+def _base_image(env: SweepFieldEnv) -> np.ndarray:
+    """The static part of the frame for the current layout (cached on the layout)."""
+    lay = env.layout
+    cached = getattr(lay, "_render_base", None)
+    if cached is not None:
+        return cached
+    p, b = lay.pad, BORDER
+    sl = (slice(p - b, lay.shape[0] - p + b), slice(p - b, lay.shape[1] - p + b))
+    blocked, working = lay.blocked[sl], lay.working[sl]
+    img = np.empty(blocked.shape + (3,), dtype=np.uint8)
+    img[:] = COLORS["unreachable"]
+    img[working] = COLORS["unswept"]
+    img[blocked] = COLORS["wall"]
+    lay._render_base = img
+    return img
+
+
+def draw_frame(env: SweepFieldEnv) -> np.ndarray:
+    """RGB frame (H, W, 3) uint8: obstacles, unswept/swept working field, unreachable area, robot, rays."""
+    lay = env.layout
+    cfg = env.config
+    img = _base_image(env).copy()
+    p, b = lay.pad, BORDER
+    off = p - b  # padded index -> image index
+    sl = (slice(off, lay.shape[0] - off), slice(off, lay.shape[1] - off))
+    img[env._state.reshape(lay.shape)[sl] == 2] = COLORS["swept"]
+
+    row, col = divmod(env._cell, lay.stride)
+    r = cfg.robot_radius
+    h = env.heading
+    # Sensor rays, coloured by their noise-free reading, out to the first blocked cell.
+    for k in (h, (h + 2) % 8, (h - 2) % 8):
+        dx, dy = geometry.HEADING_DIRS[k]
+        scale = geometry.SQRT2 if dx and dy else 1.0
+        steps = round((float(lay.distances[k, env._cell]) + r) / scale + 0.5)  # inverts ray_distances
+        reach = min(steps, int((cfg.far_range + r) / scale) + 1)
+        t = np.arange(reach)
+        img[row + dy * t - off, col + dx * t - off] = RAY_COLORS[int(lay.readings[k, env._cell])]
+    ys, xs = np.divmod(lay.footprint + env._cell, lay.stride)
+    img[ys - off, xs - off] = COLORS["robot"]
+    dx, dy = geometry.HEADING_DIRS[h]
+    t = np.arange(r + 1)
+    img[row + dy * t - off, col + dx * t - off] = COLORS["heading"]
+
+    hgt, wid = img.shape[:2]
+    if hgt % 2 or wid % 2:  # video encoders want even sizes
+        img = np.pad(img, ((0, hgt % 2), (0, wid % 2), (0, 0)), mode="edge")
+    s = cfg.render_scale
+    if s > 1:
+        img = np.repeat(np.repeat(img, s, axis=0), s, axis=1)
+    return img
+
+
+class HumanWindow:
+    """A pygame window showing frames at ``fps``; imports pygame only when created."""
+
+    def __init__(self, width: int, height: int, fps: int) -> None:
+        import pygame
+
+        self._pg = pygame
+        pygame.display.init()
+        pygame.display.set_caption("SweepField-v0")
+        self._screen = pygame.display.set_mode((width, height))
+        self._clock = pygame.time.Clock()
+        self._fps = fps
+
+    def show(self, frame: np.ndarray) -> None:
+        pg = self._pg
+        pg.event.pump()
+        surf = pg.surfarray.make_surface(np.ascontiguousarray(frame.transpose(1, 0, 2)))
+        self._screen.blit(surf, (0, 0))
+        pg.display.flip()
+        self._clock.tick(self._fps)
+
+    def close(self) -> None:
+        if self._pg is not None:
+            self._pg.display.quit()
+            self._pg = None
+
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):  # interpreter shutdown may have torn pygame down
+            self.close()

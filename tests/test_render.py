@@ -1,0 +1,68 @@
+"""Rendering: rgb_array frames, a headless pygame window, RecordVideo."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from sweep_env.render import COLORS
+
+SMALL = {"field_size": 200, "n_obstacles": 4, "obstacle_size": (15, 40)}
+
+
+def test_rgb_array_frame():
+    env = gym.make("SweepField-v0", render_mode="rgb_array", **SMALL)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.shape == (208, 208, 3)
+    for _ in range(30):
+        env.step(0)
+    after = env.render()
+    swept = np.all(after == COLORS["swept"], axis=-1).sum()
+    assert swept > np.all(frame == COLORS["swept"], axis=-1).sum()
+    assert np.all(after[0, 0] == COLORS["wall"])
+    assert np.any(np.all(after == COLORS["robot"], axis=-1))
+
+
+def test_render_scale_and_even_size():
+    env = gym.make("SweepField-v0", render_mode="rgb_array", field_size=201, n_obstacles=0, render_scale=2)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape[0] % 2 == 0 and frame.shape[1] % 2 == 0
+    assert frame.shape == (2 * 210, 2 * 210, 3)
+
+
+def test_render_without_mode_warns_and_returns_none():
+    env = gym.make("SweepField-v0", **SMALL).unwrapped
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.render() is None
+
+
+def test_human_mode_headless():
+    pytest.importorskip("pygame")
+    env = gym.make("SweepField-v0", render_mode="human", render_fps=1000, **SMALL)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(0)
+    assert env.unwrapped._renderer is not None
+    env.close()
+    env.close()  # idempotent
+    assert env.unwrapped._renderer is None
+
+
+def test_record_video_writes_mp4(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    env = gym.make("SweepField-v0", render_mode="rgb_array", max_episode_steps=40, **SMALL)
+    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        done = term or trunc
+    env.close()
+    files = list(tmp_path.glob("*.mp4"))
+    assert files and files[0].stat().st_size > 1000
