@@ -22,8 +22,9 @@ from sweep_env.sensors import (
 from sweep_env.wrappers import HideSweptFlag
 
 ENV_ID = "SweepField-v0"
-# A uniform-random policy needs a median of about 27k steps for 80 % on the default field
-# (benchmarks/random_episode_length.py); 100k leaves it room and still bounds runaway episodes.
+# A uniform-random policy needs a median of 13.8k and at most 46k steps for 80 % on the default
+# field (40 episodes, benchmarks/random_episode_length.py): 100k truncates no random episode seen
+# and still bounds a stuck learner's episode.
 MAX_EPISODE_STEPS = 100_000
 
 if ENV_ID not in registry:  # idempotent: safe to import twice, and in subprocesses

@@ -207,11 +207,11 @@ def ray_steps(blocked: np.ndarray) -> np.ndarray:
     return out
 
 
-def ray_distances(steps: np.ndarray, radius: int) -> np.ndarray:
-    """Distance (px) from the robot's edge to the first blocked cell, per heading.
+def ray_distances(steps: np.ndarray) -> np.ndarray:
+    """Distance (px) to the first blocked cell, per heading, from ``ray_steps``.
 
     From a cell centre, an axis ray meets the k-th cell's edge after k - 1/2 px,
     a diagonal ray its corner after (k - 1/2) * sqrt(2) px.
     """
     scale = np.array([SQRT2 if dx and dy else 1.0 for dx, dy in HEADING_DIRS])
-    return ((steps - 0.5) * scale[:, None, None] - radius).astype(np.float32)
+    return ((steps - 0.5) * scale[:, None, None]).astype(np.float32)

@@ -136,8 +136,11 @@ class Layout:
         self.working_area = int(np.count_nonzero(self.working))
         self.footprint = geometry.flat_offsets(geometry.disk_offsets(r), self.stride)
 
-        # Sensor tables, flat: dist[h, i] in px from the robot's edge; reading 0 none, 1 far, 2 close.
-        self.distances = geometry.ray_distances(geometry.ray_steps(blocked), r).reshape(8, -1)
+        # Sensor tables, flat: dist[h, i] = how far the footprint can travel along heading h from
+        # cell i before it touches an obstacle, i.e. the distance from the robot's edge to the
+        # nearest obstacle in the band the robot's body sweeps. A ray along the centre line
+        # alone would miss obstacles the body hits, and leave a blocked robot reading "none".
+        self.distances = geometry.ray_distances(geometry.ray_steps(~cfree)).reshape(8, -1)
         self.readings = ((self.distances < cfg.far_range).astype(np.int8) + (self.distances < cfg.close_range)).astype(
             np.int8
         )

@@ -62,12 +62,30 @@ def test_front_sensor_buckets(col, dist, reading):
     assert decode_obs(obs).front == reading
 
 
-def test_diagonal_sensor_distance():
+def footprint_hits(cx: int, cy: int, x0: int, x1: int, y0: int, y1: int) -> bool:
+    return any(x0 <= x <= x1 and y0 <= y <= y1 for x, y in disk(cx, cy))
+
+
+def test_diagonal_sensor_sees_the_robots_band():
     rows = ["." * 20 for _ in range(20)]
-    rows[7] = "." * 13 + "#" + "." * 6  # cells rows 70-79, cols 130-139: the NE ray meets (130, 70)
+    rows[7] = "." * 13 + "#" + "." * 6  # cells rows 70-79, cols 130-139
     env = SweepFieldEnv(layout=field(rows), start_heading=1)
     _, info = env.reset(seed=0)
-    assert info["distances"][0] == pytest.approx(29.5 * math.sqrt(2) - 10, abs=1e-4)
+    # First NE lattice step at which the footprint would touch the obstacle, by brute force.
+    k = next(k for k in range(1, 60) if footprint_hits(100 + k, 100 - k, 130, 139, 70, 79))
+    assert k == 21
+    assert info["distances"][0] == pytest.approx((k - 0.5) * math.sqrt(2), abs=1e-4)
+    assert decode_obs(env._observe(0, False)[0]).front == FAR
+
+
+def test_obstacle_beside_the_centre_line_is_seen_in_front():
+    rows = ["." * 20 for _ in range(20)]
+    rows[9] = "." * 13 + "#" + "." * 6  # cells rows 90-99: off the centre line (row 100), in the body's band
+    env = SweepFieldEnv(layout=field(rows))
+    _, info = env.reset(seed=0)
+    k = next(k for k in range(1, 60) if footprint_hits(100 + k, 100, 130, 139, 90, 99))
+    assert info["distances"][0] == pytest.approx(k - 0.5)
+    assert info["distances"][0] < 30
 
 
 def test_collision_with_wall_leaves_robot_in_place():

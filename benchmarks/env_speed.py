@@ -1,0 +1,81 @@
+"""Speed of SweepField-v0, printed as figures (not asserted): run ``python benchmarks/env_speed.py``.
+
+All figures come from one process, so the ratios compare like with like:
+SweepField-v0 against CartPole-v1 under uniform-random actions with resets,
+field_size 800 against 200 (a step must cost O(robot), not O(field)),
+reset time with a fresh and with a pinned layout, and rgb_array frames/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import sweep_env  # noqa: F401  (registers SweepField-v0)
+
+
+def steps_per_second(env: gym.Env, n_steps: int, seed: int = 0) -> float:
+    """Uniform-random actions with resets; best of three runs of ``n_steps``."""
+    actions = np.random.default_rng(seed).integers(0, env.action_space.n, size=n_steps).tolist()
+    best = 0.0
+    for rep in range(3):
+        env.reset(seed=seed + rep)
+        t0 = time.perf_counter()
+        for a in actions:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        best = max(best, n_steps / (time.perf_counter() - t0))
+    return best
+
+
+def reset_ms(env: gym.Env, n: int) -> float:
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for i in range(n):
+        env.reset(seed=i + 1)
+    return (time.perf_counter() - t0) / n * 1e3
+
+
+def render_fps(env: gym.Env, n: int) -> float:
+    env.reset(seed=0)
+    for _ in range(200):
+        env.step(0)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        env.render()
+    return n / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--steps", type=int, default=100_000, help="random steps per measurement")
+    args = p.parse_args()
+    n = args.steps
+    print(
+        f"python {platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}, {platform.machine()}"
+    )
+    sweep = steps_per_second(gym.make("SweepField-v0"), n)
+    cart = steps_per_second(gym.make("CartPole-v1"), n)
+    print(f"SweepField-v0 (default, new layout each reset): {sweep:10.0f} steps/s")
+    print(f"CartPole-v1:                                    {cart:10.0f} steps/s")
+    print(f"ratio SweepField / CartPole:                    {sweep / cart:10.2f}   (target >= 0.5)")
+    small = steps_per_second(gym.make("SweepField-v0", field_size=200, layout_seed=0), n)
+    large = steps_per_second(gym.make("SweepField-v0", field_size=800, layout_seed=0), n)
+    print(f"field_size 200: {small:10.0f} steps/s;  field_size 800: {large:10.0f} steps/s")
+    print(f"ratio 800 / 200:                                {large / small:10.2f}   (target >= 0.8)")
+    print(f"reset, new layout each time (layout_seed=None): {reset_ms(gym.make('SweepField-v0'), 30):8.1f} ms")
+    print(
+        f"reset, pinned layout (layout_seed=0):           {reset_ms(gym.make('SweepField-v0', layout_seed=0), 300):8.3f} ms"
+    )
+    fps1 = render_fps(gym.make("SweepField-v0", render_mode="rgb_array", layout_seed=0), 300)
+    fps2 = render_fps(gym.make("SweepField-v0", render_mode="rgb_array", layout_seed=0, render_scale=2), 100)
+    print(f"rgb_array: {fps1:8.0f} frames/s at render_scale 1, {fps2:8.0f} at render_scale 2")
+
+
+if __name__ == "__main__":
+    main()

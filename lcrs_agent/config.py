@@ -1,0 +1,54 @@
+"""Validated, frozen configuration of the LCRS agent (defaults: the paper's Table II)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from sweep_env.config import check_int, check_real
+
+
+@dataclass(frozen=True)
+class LCRSConfig:
+    """Learning parameters. Table II gives alpha, gamma, tau, N, L_max, C1, C2, beta1, beta2.
+
+    The rest are choices the paper leaves open (docs/paper-notes.md).
+    """
+
+    alpha: float = 0.1
+    """Learning rate of eq. (19), in [0, 1]."""
+    gamma: float = 0.9
+    """Discount rate of eqs. (11), (18), (19), in [0, 1]."""
+    tau: float = 0.5
+    """Softmax temperature of eq. (8), > 0."""
+    history_size: int = 100
+    """N of eq. (10): experiences kept; generation runs every N macro time steps."""
+    max_length: int = 8
+    """L_max: combined or generated macros longer than this are not kept."""
+    c1: float = 4.0
+    c2: float = 4.0
+    beta1: float = 1.0
+    beta2: float = 1.0
+    macros: bool = True
+    """Generate macros (LCRS, sarsa_m). False keeps the primitive rules only (sarsa_s, sarsa)."""
+    max_repeats: int = 8
+    """Step 3 bound: a rule applied this many extra times with no change of state ends its macro."""
+    initial_q: float = 0.0
+    """Q of the Step 0 macros."""
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "alpha", check_real("alpha", self.alpha, 0.0, 1.0))
+        set_(self, "gamma", check_real("gamma", self.gamma, 0.0, 1.0))
+        set_(self, "tau", check_real("tau", self.tau, 0.0, 1e6, lo_open=True))
+        set_(self, "history_size", check_int("history_size", self.history_size, 3, 1_000_000))
+        set_(self, "max_length", check_int("max_length", self.max_length, 1, 1000))
+        for name in ("c1", "c2", "beta1", "beta2"):  # the paper: all > 0
+            set_(self, name, check_real(name, getattr(self, name), 0.0, 1e6, lo_open=True))
+        if not isinstance(self.macros, bool):
+            raise ValueError(f"macros must be True or False, got {self.macros!r}")
+        set_(self, "max_repeats", check_int("max_repeats", self.max_repeats, 0, 1_000_000))
+        set_(self, "initial_q", check_real("initial_q", self.initial_q, -1e6, 1e6))
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)

@@ -1,0 +1,81 @@
+"""The paper's four agents (Table III), each paired with the env it expects."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+
+from lcrs_agent.agent import LCRSAgent
+from lcrs_agent.config import LCRSConfig
+
+
+@dataclass(frozen=True)
+class VariantSpec:
+    """A variant: whether it generates macros and whether its state includes alpha."""
+
+    name: str
+    macros: bool
+    swept_flag: bool
+    description: str
+
+
+VARIANTS: dict[str, VariantSpec] = {
+    v.name: v
+    for v in (
+        VariantSpec("lcrs", True, True, "LCRS: 54 states (sensors + alpha), macro actions"),
+        VariantSpec("sarsa_s", False, True, "sarsa_s: 54 states, primitive rules only"),
+        VariantSpec("sarsa_m", True, False, "sarsa_m: 27 states (no alpha, HideSweptFlag), macro actions"),
+        VariantSpec("sarsa", False, False, "sarsa: 27 states, primitive rules only"),
+    )
+}
+
+
+def variant_spec(name: str) -> VariantSpec:
+    try:
+        return VARIANTS[name]
+    except KeyError:
+        raise ValueError(f"variant must be one of {sorted(VARIANTS)}, got {name!r}") from None
+
+
+def variant_config(name: str, **overrides: Any) -> LCRSConfig:
+    """The variant's LCRSConfig: Table II defaults, ``macros`` fixed by the variant."""
+    spec = variant_spec(name)
+    if "macros" in overrides and overrides["macros"] != spec.macros:
+        raise ValueError(f"variant {name!r} has macros={spec.macros}; choose another variant instead")
+    return LCRSConfig(**{**overrides, "macros": spec.macros})
+
+
+def make_variant_env(name: str, **env_kwargs: Any) -> gym.Env:
+    """``SweepField-v0`` as the variant sees it (with ``HideSweptFlag`` for sarsa and sarsa_m)."""
+    import sweep_env
+
+    spec = variant_spec(name)
+    env = gym.make(sweep_env.ENV_ID, **env_kwargs)
+    return env if spec.swept_flag else sweep_env.HideSweptFlag(env)
+
+
+def make_variant(
+    name: str, *, seed: int | None = 0, agent_config: dict[str, Any] | LCRSConfig | None = None, **env_kwargs: Any
+) -> tuple[gym.Env, LCRSAgent]:
+    """(env, agent) for a variant, wired so the agent's state space matches the env's.
+
+    ``env_kwargs`` go to ``gym.make("SweepField-v0", ...)``; ``agent_config``
+    overrides LCRSConfig fields (a dict, or a whole LCRSConfig whose ``macros``
+    must agree with the variant).
+    """
+    if isinstance(agent_config, LCRSConfig):
+        agent_config = dataclasses.asdict(agent_config)
+    config = variant_config(name, **(agent_config or {}))
+    env = make_variant_env(name, **env_kwargs)
+    agent = LCRSAgent.for_env(env, config, seed=seed)
+    agent.metadata = {"variant": name, "env_kwargs": {k: v for k, v in env_kwargs.items() if _jsonable(v)}}
+    return env, agent
+
+
+def _jsonable(v: Any) -> bool:
+    return isinstance(v, int | float | str | bool | type(None)) or (
+        isinstance(v, list | tuple) and all(isinstance(x, int | float) for x in v)
+    )
