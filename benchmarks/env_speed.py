@@ -69,9 +69,8 @@ def main() -> None:
     print(f"field_size 200: {small:10.0f} steps/s;  field_size 800: {large:10.0f} steps/s")
     print(f"ratio 800 / 200:                                {large / small:10.2f}   (target >= 0.8)")
     print(f"reset, new layout each time (layout_seed=None): {reset_ms(gym.make('SweepField-v0'), 30):8.1f} ms")
-    print(
-        f"reset, pinned layout (layout_seed=0):           {reset_ms(gym.make('SweepField-v0', layout_seed=0), 300):8.3f} ms"
-    )
+    pinned = reset_ms(gym.make("SweepField-v0", layout_seed=0), 300)
+    print(f"reset, pinned layout (layout_seed=0):           {pinned:8.3f} ms")
     fps1 = render_fps(gym.make("SweepField-v0", render_mode="rgb_array", layout_seed=0), 300)
     fps2 = render_fps(gym.make("SweepField-v0", render_mode="rgb_array", layout_seed=0, render_scale=2), 100)
     print(f"rgb_array: {fps1:8.0f} frames/s at render_scale 1, {fps2:8.0f} at render_scale 2")

@@ -23,10 +23,12 @@ def main() -> None:
     for ep in range(args.episodes):
         env.reset(seed=ep)
         rng = np.random.default_rng(ep)
-        for t, a in enumerate(rng.integers(0, 3, size=args.cap).tolist(), start=1):
+        steps = 0
+        for a in rng.integers(0, 3, size=args.cap).tolist():
+            steps += 1
             if env.step(a)[2]:
                 break
-        lengths.append(t)
+        lengths.append(steps)
     q = np.percentile(lengths, [50, 90, 99, 100])
     print(f"random policy, {args.episodes} episodes (seed i: layout and actions), steps to the coverage goal:")
     print(f"  median {q[0]:.0f}, p90 {q[1]:.0f}, p99 {q[2]:.0f}, max {q[3]:.0f}, mean {np.mean(lengths):.0f}")
