@@ -114,7 +114,7 @@ class LCRSAgent:
         self._ret += self._discount * reward
         self._discount *= self.config.gamma
         self._k += 1
-        self.total_steps += 1
+        self.total_steps += self.learning
         if terminated:
             self._finish(0.0, terminal=True)
         elif truncated:  # bootstrap from the macro that would have been selected next

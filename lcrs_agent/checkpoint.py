@@ -25,15 +25,18 @@ class CheckpointError(ValueError):
     """A checkpoint file that is corrupt, of another format, or of another version."""
 
 
-def write_json(path: str | PathLike[str], data: dict[str, Any]) -> None:
-    """Write ``data`` as JSON to ``path`` atomically: a temp file in the same folder, then rename."""
+def write_text(path: str | PathLike[str], text: str) -> None:
+    """Write ``text`` to ``path`` atomically: a temp file in the same folder, fsync, then rename.
+
+    A reader sees the old file or the new one, never a partial one.
+    """
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=folder)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(data, f, separators=(",", ":"), allow_nan=False)
+            f.write(text)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -41,6 +44,11 @@ def write_json(path: str | PathLike[str], data: dict[str, Any]) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def write_json(path: str | PathLike[str], data: dict[str, Any]) -> None:
+    """Serialise first (so a failure leaves the old file), then :func:`write_text`."""
+    write_text(path, json.dumps(data, separators=(",", ":"), allow_nan=False))
 
 
 def read_json(path: str | PathLike[str]) -> dict[str, Any]:

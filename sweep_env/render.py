@@ -77,10 +77,26 @@ def draw_frame(env: SweepFieldEnv) -> np.ndarray:
     return img
 
 
+def save_png(frame: np.ndarray, path: str) -> None:
+    """Write an (H, W, 3) uint8 frame as PNG with pygame (a core dependency); no display needed."""
+    import os
+
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    import pygame
+
+    surf = pygame.surfarray.make_surface(np.ascontiguousarray(frame.transpose(1, 0, 2)))
+    tmp = os.path.join(os.path.dirname(os.path.abspath(path)), ".tmp-" + os.path.basename(path))
+    pygame.image.save(surf, tmp, "png")
+    os.replace(tmp, path)
+
+
 class HumanWindow:
     """A pygame window showing frames at ``fps``; imports pygame only when created."""
 
     def __init__(self, width: int, height: int, fps: int) -> None:
+        import os
+
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         import pygame
 
         self._pg = pygame

@@ -57,12 +57,29 @@ def test_record_video_writes_mp4(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
     env = gym.make("SweepField-v0", render_mode="rgb_array", max_episode_steps=40, **SMALL)
-    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
+    env = RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda e: True, disable_logger=True)
     env.reset(seed=0)
     done = False
     while not done:
         _, _, term, trunc, _ = env.step(env.action_space.sample())
         done = term or trunc
     env.close()
-    files = list(tmp_path.glob("*.mp4"))
+    files = list((tmp_path / "videos").glob("*.mp4"))
     assert files and files[0].stat().st_size > 1000
+
+
+def test_streamed_video_and_png(tmp_path):
+    pytest.importorskip("imageio_ffmpeg")
+    from baselines import RandomBounce
+    from lcrs_agent.video import record_episode
+    from sweep_env.render import save_png
+
+    env = gym.make("SweepField-v0", render_mode="rgb_array", max_episode_steps=50, **SMALL)
+    res, last = record_episode(env, RandomBounce(seed=0), tmp_path / "ep.mp4", seed=0, every=5)
+    assert res.steps == 50 and (tmp_path / "ep.mp4").stat().st_size > 1000
+    assert last.shape == (208, 208, 3)
+    save_png(last, str(tmp_path / "f.png"))
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["ep.mp4", "f.png"]
+    with pytest.raises(ValueError, match="render_mode='rgb_array'"):
+        record_episode(gym.make("SweepField-v0", **SMALL), RandomBounce(seed=0), tmp_path / "x.mp4")

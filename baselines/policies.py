@@ -1,0 +1,83 @@
+"""Fixed policies that act from SweepField-v0's observation alone (the information LCRS has)."""
+
+from __future__ import annotations
+
+import random
+
+from sweep_env import FORWARD, ROTATE_LEFT, ROTATE_RIGHT, decode_obs
+from sweep_env.sensors import CLOSE, FAR, READING_NAMES
+
+_READINGS = {"close": CLOSE, "far": FAR}
+
+
+def _threshold(obstacle_reading: str) -> int:
+    try:
+        return _READINGS[obstacle_reading]
+    except KeyError:
+        raise ValueError(f"obstacle_reading must be 'close' or 'far', got {obstacle_reading!r}") from None
+
+
+class _Fixed:
+    """Fixed policies learn nothing: ``observe`` is a no-op."""
+
+    def begin_episode(self, obs: int) -> None:
+        pass
+
+    def observe(self, reward: float, next_obs: int, terminated: bool, truncated: bool) -> None:
+        pass
+
+
+class Heuristic(_Fixed):
+    """The paper's Heuristics: an obstacle in front -> rotate left, otherwise forward.
+
+    ``obstacle_reading`` says which front reading counts as "an obstacle in
+    front": ``'close'`` (default: within close_range, which includes every
+    blocked move) or ``'far'`` (within far_range).
+    """
+
+    def __init__(self, obstacle_reading: str = "close") -> None:
+        self.threshold = _threshold(obstacle_reading)
+
+    def act(self, obs: int) -> int:
+        return ROTATE_LEFT if decode_obs(obs).front >= self.threshold else FORWARD
+
+    def __repr__(self) -> str:
+        return f"Heuristic(obstacle_reading={READING_NAMES[self.threshold]!r})"
+
+
+class RandomBounce(_Fixed):
+    """Robot-vacuum bounce: forward until an obstacle is in front, then turn a random 45-315 degrees.
+
+    The turn is 1-7 rotations of 45 degrees in one random direction, drawn from
+    the policy's own RNG; ``begin_episode`` does not reseed it, so a run of
+    episodes is reproducible from ``seed`` alone.
+    """
+
+    def __init__(self, seed: int | None = None, obstacle_reading: str = "close") -> None:
+        self.threshold = _threshold(obstacle_reading)
+        self.rng = random.Random(seed)
+        self._turns = 0
+        self._turn = ROTATE_LEFT
+
+    def begin_episode(self, obs: int) -> None:
+        self._turns = 0
+
+    def act(self, obs: int) -> int:
+        if self._turns == 0 and decode_obs(obs).front >= self.threshold:
+            self._turns = self.rng.randint(1, 7)
+            self._turn = self.rng.choice((ROTATE_LEFT, ROTATE_RIGHT))
+        if self._turns:
+            self._turns -= 1
+            return self._turn
+        return FORWARD
+
+
+class RandomPolicy(_Fixed):
+    """Uniform random actions from its own seeded RNG: the floor of every table."""
+
+    def __init__(self, seed: int | None = None, n_actions: int = 3) -> None:
+        self.rng = random.Random(seed)
+        self.n_actions = n_actions
+
+    def act(self, obs: int) -> int:
+        return self.rng.randrange(self.n_actions)

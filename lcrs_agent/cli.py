@@ -1,0 +1,219 @@
+"""``python -m lcrs_agent``: train a variant on SweepField-v0 (resumable), or show a checkpoint's macros."""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import csv
+import io
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from lcrs_agent.agent import LCRSAgent
+from lcrs_agent.checkpoint import CheckpointError, write_text
+from lcrs_agent.train import CSV_COLUMNS, EpisodeRecord, train
+from lcrs_agent.variants import VARIANTS, make_variant, make_variant_env
+
+
+def parse_kv(items: Sequence[str], flag: str) -> dict[str, Any]:
+    """KEY=VALUE pairs; VALUE is a Python literal (10, 0.5, (20, 80), None) or else a string."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise SystemExit(f"error: {flag} expects KEY=VALUE, got {item!r}")
+        try:
+            out[key] = ast.literal_eval(raw)
+        except (ValueError, SyntaxError):
+            out[key] = raw
+    return out
+
+
+def _state_namer(agent: LCRSAgent):
+    import sweep_env
+
+    variant = agent.metadata.get("variant")
+    if variant in VARIANTS and agent.n_states == sweep_env.N_STATES:
+        return sweep_env.describe_obs
+    if variant in VARIANTS and agent.n_states == sweep_env.N_STATES_NO_ALPHA:
+        return lambda s: sweep_env.describe_obs(2 * s).rsplit(" ", 1)[0]
+    return str
+
+
+def _action_namer(agent: LCRSAgent):
+    import sweep_env
+
+    if agent.metadata.get("variant") in VARIANTS and agent.n_actions == 3:
+        return lambda a: sweep_env.ACTION_NAMES[a]
+    return str
+
+
+def read_rows(path: Path, below: int) -> list[list[str]]:
+    """Rows of an episodes.csv with episode < ``below`` (those the checkpoint covers)."""
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    return [r for r in rows[1:] if r and int(r[0]) < below]
+
+
+def write_rows(path: Path, rows: list[list[object]]) -> None:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    w.writerows(rows)
+    write_text(path, buf.getvalue())
+
+
+def plot_curve(rows: list[list[str]], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    ep = np.array([int(r[0]) for r in rows])
+    steps = np.array([int(r[1]) for r in rows])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(ep, steps, lw=0.8, alpha=0.5, label="steps per episode")
+    if len(steps) >= 10:
+        k = 10
+        ax.plot(ep[k - 1 :], np.convolve(steps, np.ones(k) / k, mode="valid"), lw=2, label=f"mean of {k}")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("steps to task completion")
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    tmp = path.with_name(".tmp-" + path.name)
+    fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt, csv_path = out / "agent.json", out / "episodes.csv"
+    env_kwargs = parse_kv(args.env_arg, "--env-arg")
+    env_kwargs.setdefault("theta", args.theta)
+    if args.layout_seed is not None:
+        env_kwargs.setdefault("layout_seed", args.layout_seed)
+    agent_kwargs = parse_kv(args.agent_arg, "--agent-arg")
+
+    if args.resume and ckpt.exists():
+        agent = LCRSAgent.load(ckpt)
+        meta = agent.metadata
+        if meta.get("variant") != args.variant or meta.get("seed") != args.seed:
+            raise SystemExit(
+                f"error: {ckpt} was trained as variant={meta.get('variant')!r} seed={meta.get('seed')!r}; "
+                f"resume with the same --variant and --seed"
+            )
+        env_kwargs = meta.get("env_kwargs", env_kwargs)
+        env = make_variant_env(args.variant, **env_kwargs)
+        print(f"resuming {ckpt} at episode {agent.episodes}")
+    elif ckpt.exists() and not args.force:
+        raise SystemExit(f"error: {ckpt} exists; pass --resume to continue it or --force to start over")
+    else:
+        env, agent = make_variant(args.variant, seed=args.seed, agent_config=agent_kwargs, **env_kwargs)
+    agent.metadata = {**agent.metadata, "seed": args.seed, "env_kwargs": env_kwargs}
+
+    rows: list[list[object]] = read_rows(csv_path, agent.episodes)
+    remaining = max(0, args.episodes - agent.episodes)
+    snapshot = agent.state_dict(agent.metadata)  # the state as of the last finished episode
+
+    def on_episode(rec: EpisodeRecord, a: LCRSAgent) -> None:
+        nonlocal snapshot
+        rows.append(rec.csv_row())
+        snapshot = a.state_dict(a.metadata)
+        if args.save_every and (rec.episode + 1) % args.save_every == 0:
+            save()
+
+    def save() -> None:
+        from lcrs_agent.checkpoint import write_json
+
+        write_json(ckpt, snapshot)
+        write_rows(csv_path, rows)
+
+    print(f"training {args.variant} from episode {agent.episodes} to {args.episodes} into {out}", flush=True)
+    try:
+        train(env, agent, remaining, seed=args.seed, callback=on_episode, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        save()
+        print(f"\ninterrupted: saved {ckpt} after {len(rows)} episodes; rerun with --resume to continue")
+        return 130
+    save()
+    plot_curve([[str(x) for x in r] for r in rows], out / "learning_curve.png", f"{args.variant} on SweepField-v0")
+    steps = [int(r[1]) for r in rows]
+    if steps:
+        blocks = [steps[i : i + max(1, len(steps) // 5)] for i in range(0, len(steps), max(1, len(steps) // 5))]
+        print("mean steps per episode, in fifths of the run:", " -> ".join(f"{sum(b) / len(b):.0f}" for b in blocks))
+    print(f"wrote {csv_path}, {ckpt}, {out / 'learning_curve.png'}")
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    try:
+        agent = LCRSAgent.load(args.checkpoint)
+    except (OSError, CheckpointError) as err:
+        raise SystemExit(f"error: {err}") from None
+    sname, aname = _state_namer(agent), _action_namer(agent)
+    print(
+        f"{args.checkpoint}: variant {agent.metadata.get('variant', '?')}, {agent.episodes} episodes, "
+        f"{agent.total_steps} steps, {agent.n_macros} macros (longest {agent.max_macro_length}), "
+        f"generated: {agent.generated}"
+    )
+    states = range(agent.n_states) if args.state is None else [args.state]
+    for s in states:
+        if not 0 <= s < agent.n_states:
+            raise SystemExit(f"error: --state must be in [0, {agent.n_states}), got {s}")
+        tall = sorted((m for m in agent.macros.candidates(s) if m.children), key=lambda m: -m.q)
+        if args.state is not None:
+            print("\n".join(agent.macros.describe(s, sname, aname)))
+        for m in tall[: args.top]:
+            print()
+            print(agent.macros.tree(m, sname, aname))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m lcrs_agent", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    t = sub.add_parser("train", help="train a variant on SweepField-v0")
+    t.add_argument("--variant", choices=sorted(VARIANTS), default="lcrs")
+    t.add_argument("--episodes", type=int, default=200, help="total episodes (with --resume: up to this many)")
+    t.add_argument("--theta", type=float, default=1.0, help="alpha threshold of eq. (2), a fraction in [0, 1]")
+    t.add_argument("--layout-seed", type=int, default=0, help="the one field learned in (paper's protocol)")
+    t.add_argument("--seed", type=int, default=0, help="agent and episode-reset seed")
+    t.add_argument("--out", required=True, help="output folder")
+    t.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE", help="any SweepField-v0 keyword")
+    t.add_argument("--agent-arg", action="append", default=[], metavar="KEY=VALUE", help="any LCRSConfig field")
+    t.add_argument("--resume", action="store_true", help="continue from OUT/agent.json")
+    t.add_argument("--force", action="store_true", help="overwrite an existing OUT/agent.json")
+    t.add_argument("--save-every", type=int, default=10, help="checkpoint every N episodes (0: only at the end)")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.set_defaults(func=cmd_train)
+    s = sub.add_parser("show", help="print the macro trees of a checkpoint")
+    s.add_argument("checkpoint")
+    s.add_argument("--state", type=int, default=None, help="only this state, with all its macros listed")
+    s.add_argument("--top", type=int, default=3, help="trees per state, highest Q first")
+    s.set_defaults(func=cmd_show)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "episodes", 0) < 0:
+        raise SystemExit("error: --episodes must be >= 0")
+    if getattr(args, "save_every", 0) < 0:
+        raise SystemExit("error: --save-every must be >= 0")
+    try:
+        return args.func(args)
+    except (ValueError, CheckpointError) as err:
+        raise SystemExit(f"error: {err}") from None
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,68 @@
+"""Record one episode of any policy to mp4, streaming frames (constant memory, unlike holding them all)."""
+
+from __future__ import annotations
+
+import os
+from os import PathLike
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from lcrs_agent.runner import EpisodeResult, Policy, run_episode
+
+
+class _FrameTap(gym.Wrapper):
+    """Sends every ``every``-th rendered frame, and the last one, to a writer."""
+
+    def __init__(self, env: gym.Env, writer: Any, every: int) -> None:
+        super().__init__(env)
+        self._writer, self._every, self._t = writer, every, 0
+        self.last_frame: np.ndarray | None = None
+
+    def _emit(self, force: bool) -> None:
+        if force or self._t % self._every == 0:
+            frame = self.env.render()
+            self._writer.send(np.ascontiguousarray(frame))
+            self.last_frame = frame
+
+    def reset(self, **kwargs: Any):
+        out = self.env.reset(**kwargs)
+        self._t = 0
+        self._emit(True)
+        return out
+
+    def step(self, action: Any):
+        out = self.env.step(action)
+        self._t += 1
+        self._emit(out[2] or out[3])
+        return out
+
+
+def record_episode(
+    env: gym.Env, policy: Policy, path: str | PathLike[str], *, seed: int | None = None, every: int = 1, fps: int = 30
+) -> tuple[EpisodeResult, np.ndarray]:
+    """Run one episode of ``policy`` and write it to ``path`` (mp4); return the result and last frame.
+
+    ``env`` must have ``render_mode="rgb_array"``. Needs imageio-ffmpeg
+    (``pip install sweepfield[video]``). The file appears only when complete.
+    """
+    if env.render_mode != "rgb_array":
+        raise ValueError(f"record_episode needs render_mode='rgb_array', got {env.render_mode!r}")
+    if not (isinstance(every, int) and every >= 1):
+        raise ValueError(f"every must be an integer >= 1, got {every!r}")
+    import imageio_ffmpeg
+
+    path = os.fspath(path)
+    tmp = os.path.join(os.path.dirname(os.path.abspath(path)), ".tmp-" + os.path.basename(path))
+    env.reset(seed=seed)
+    h, w = env.render().shape[:2]
+    writer = imageio_ffmpeg.write_frames(tmp, (w, h), fps=fps, macro_block_size=2, ffmpeg_log_level="error")
+    writer.send(None)  # start the generator
+    tap = _FrameTap(env, writer, every)
+    try:
+        result = run_episode(tap, policy, seed=seed)
+    finally:
+        writer.close()
+    os.replace(tmp, path)
+    return result, tap.last_frame

@@ -1,0 +1,306 @@
+"""LCRS by hand: Table I, eq. (19), eqs. (11)-(16), L_max, cycles, softmax, checkpoints, learning."""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from lcrs_agent import CheckpointError, LCRSAgent, LCRSConfig, evaluate, make_variant, run_episode, train
+from lcrs_agent.generation import Experience, estimate_pairs, generate
+from lcrs_agent.macro import MacroSet
+
+S_I, S_J, S_K, S_L = 0, 1, 2, 3
+GAMMA = 0.9
+
+
+class ScriptedEnv(gym.Env):
+    """Emits a fixed sequence of states and rewards, whatever the actions; terminates at its end."""
+
+    def __init__(self, states: list[int], rewards: list[float], n_states: int = 4, n_actions: int = 1):
+        self.observation_space = gym.spaces.Discrete(n_states)
+        self.action_space = gym.spaces.Discrete(n_actions)
+        self.states, self.rewards = states, rewards
+        self.actions: list[int] = []
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return self.states[0], {}
+
+    def step(self, action):
+        self.actions.append(int(action))
+        self.t += 1
+        done = self.t >= len(self.rewards)
+        obs = self.states[min(self.t, len(self.states) - 1)]
+        return obs, self.rewards[self.t - 1], done, False, {}
+
+
+def fig2_agent(**cfg) -> LCRSAgent:
+    """The four macros of Fig. 2 (NOTES.md reading), one action so selection is deterministic."""
+    agent = LCRSAgent(4, 1, LCRSConfig(macros=False, **cfg), seed=0)
+    ms = agent.macros
+    m_i, m_j, m_k, m_l = (ms.primitive(s, 0) for s in (S_I, S_J, S_K, S_L))
+    assert ms.combine_or_add(m_k, m_j, 0.0) == "combined"
+    assert ms.combine_or_add(m_i, m_j, 0.0) == "combined"
+    assert ms.combine_or_add(m_i, m_k, 0.0) == "combined"
+    assert ms.combine_or_add(m_l, m_j, 0.0) == "combined"
+    return agent
+
+
+def test_fig2_lengths_eq7():
+    ms = fig2_agent().macros
+    m_i, m_j, m_k, m_l = (ms.primitive(s, 0) for s in (S_I, S_J, S_K, S_L))
+    assert (m_i.length, m_j.length, m_k.length, m_l.length) == (3, 1, 2, 2)
+    assert set(m_i.children) == {S_J, S_K} and m_i.children[S_J] is m_k.children[S_J]  # shared, not copied
+
+
+def test_table1_experiences():
+    agent = fig2_agent()
+    rewards = [0.5, -1.0, 0.25, 1.0, -0.5]
+    env = ScriptedEnv([S_I, S_K, S_J, S_L, S_J, S_J], rewards)
+    res = run_episode(env, agent, seed=0)
+    assert res.steps == 5
+    ms = agent.macros
+    m_i, m_l = ms.primitive(S_I, 0), ms.primitive(S_L, 0)
+    e0, e1 = agent.history
+    r0 = 0.5 + GAMMA * -1.0 + GAMMA**2 * 0.25
+    r1 = 1.0 + GAMMA * -0.5
+    assert (e0.macro, e0.k) == (m_i, 3) and e0.ret == pytest.approx(r0)
+    assert (e1.macro, e1.k) == (m_l, 2) and e1.ret == pytest.approx(r1) and e1.terminal
+    assert agent.u == 2
+
+
+def test_sarsa_update_eq19_over_whole_application():
+    agent = fig2_agent()
+    ms = agent.macros
+    m_i, m_l = ms.primitive(S_I, 0), ms.primitive(S_L, 0)
+    m_i.q, m_l.q = 1.0, 2.0
+    rewards = [0.5, -1.0, 0.25, 1.0, -0.5]
+    run_episode(ScriptedEnv([S_I, S_K, S_J, S_L, S_J, S_J], rewards), agent)
+    r0 = 0.5 + GAMMA * -1.0 + GAMMA**2 * 0.25
+    # m_i (T = 3) bootstraps from m' = m_l, selected at t + 3, with Q(m_l) before its own update.
+    assert m_i.q == pytest.approx(0.9 * 1.0 + 0.1 * (r0 + GAMMA**3 * 2.0))
+    # m_l ends the episode: no bootstrap.
+    assert m_l.q == pytest.approx(0.9 * 2.0 + 0.1 * (1.0 + GAMMA * -0.5))
+
+
+def test_step3_repeat_is_bounded():
+    agent = LCRSAgent(2, 1, LCRSConfig(macros=False, max_repeats=3), seed=0)
+    env = ScriptedEnv([0] * 11, [0.0] * 10, n_states=2)
+    run_episode(env, agent)
+    assert [e.k for e in agent.history] == [4, 4, 2]  # 1 + 3 repeats, then a fresh selection
+
+
+def test_frozen_evaluation_changes_nothing():
+    env, agent = make_variant("lcrs", seed=0, field_size=120, n_obstacles=2, obstacle_size=(15, 25), layout_seed=0)
+    train(env, agent, 3, seed=0)
+    before = json.dumps(agent.state_dict())
+    recs = evaluate(env, agent, 2, seed=5)
+    assert len(recs) == 2 and all(r.steps > 0 for r in recs)
+    assert json.dumps(agent.state_dict()) == before
+    assert recs[0].steps == evaluate(env, agent, 1, seed=5)[0].steps  # its own seeded RNG
+
+
+def make_history(ms: MacroSet, spec: list[tuple[int, int, float]], terminal_at: set[int] = frozenset()):
+    return [Experience(ms.primitive(s, 0), k, r, i in terminal_at) for i, (s, k, r) in enumerate(spec)]
+
+
+def test_q_estimate_eqs_11_to_13_by_hand():
+    ms = MacroSet(6, 1, max_length=8)
+    a, b, c, d = (ms.primitive(s, 0) for s in range(4))
+    c.q, d.q, a.q = 0.3, -0.2, 0.7
+    hist = make_history(ms, [(0, 2, 1.0), (1, 1, 0.5), (2, 3, -1.0), (0, 1, 2.0), (1, 2, 1.5), (3, 1, 0.0)])
+    est = estimate_pairs(hist, GAMMA)
+    ab = est[(a.id, b.id)]
+    # Pairs (a, b) at j = 0 and j = 3: Sigma(R_j) = 1.5, Sigma(k_j) = 1.5, Sigma(R_j+1) = 1.0,
+    # Sigma(k_j + k_j+1) = 3, Sigma(Q(m_j+2)) = (Q(c) + Q(d)) / 2 = 0.05.
+    assert ab.n == 2
+    assert ab.q3 == pytest.approx(1.5 + GAMMA**1.5 * 1.0 + GAMMA**3 * 0.05)
+    bc = est[(b.id, c.id)]
+    assert bc.q3 == pytest.approx(0.5 + GAMMA**1 * -1.0 + GAMMA**4 * a.q)
+    # (b, d) at j = 4 has no E_(j+2): excluded (0 <= j < N - 2).
+    assert (b.id, d.id) not in est
+
+
+def test_q_estimate_never_spans_episodes():
+    ms = MacroSet(4, 1, max_length=8)
+    hist = make_history(ms, [(0, 1, 1.0), (1, 1, 1.0), (2, 1, 1.0), (3, 1, 1.0)], terminal_at={1})
+    est = estimate_pairs(hist, GAMMA)
+    assert (1, 2) not in est  # E_1 ended an episode
+    assert est[(0, 1)].q3 == pytest.approx(1.0 + GAMMA * 1.0)  # Q(m_(j+2)) = 0 after a terminal E_(j+1)
+
+
+def test_generation_conditions_14_to_16():
+    cfg = LCRSConfig(c1=4.0, c2=4.0)
+    ms = MacroSet(3, 2, max_length=8)
+    m1, m2 = ms.primitive(0, 0), ms.primitive(1, 0)
+    hist = [Experience(m1, 1, 3.0), Experience(m2, 1, 3.0), Experience(ms.primitive(2, 0), 1, 0.0)]
+    q3 = 3.0 + GAMMA * 3.0  # 5.7
+    m1.q, m2.q = 1.8, 1.6  # 5.7 > 1.8 + 4 fails (14)
+    assert generate(ms, hist, cfg, random.Random(0)) is None
+    m1.q = 1.6  # now 5.7 > 5.6 on both (14) and (15)
+    assert generate(ms, hist, cfg, random.Random(0)) == "combined"  # (16): m1 had no child in state 1
+    assert m1.children[1] is m2 and m1.length == 2 and len(ms) == 6
+    # Another macro of state 1 following m1: m1 already has a child with state 1, so m3 is added.
+    m2b = ms.primitive(1, 1)
+    m2b.q = 1.0
+    hist2 = [Experience(m1, 1, 3.0), Experience(m2b, 1, 3.0), Experience(ms.primitive(2, 0), 1, 0.0)]
+    assert generate(ms, hist2, cfg, random.Random(0)) == "added"
+    m3 = ms.macros[-1]
+    assert (m3.state, m3.action, m3.children, m3.q) == (0, 0, {1: m2b}, pytest.approx(q3))
+    assert m3 in ms.candidates(0)
+    assert generate(ms, hist2, cfg, random.Random(0)) is None  # the same m3 again is a duplicate
+
+
+def test_lmax_and_cycles_are_rejected():
+    ms = MacroSet(5, 1, max_length=3)
+    a, b, c, d = (ms.primitive(s, 0) for s in range(4))
+    assert ms.combine_or_add(c, d, 0.0) == "combined"  # |c| = 2
+    assert ms.combine_or_add(b, c, 0.0) == "combined"  # |b| = 3
+    assert ms.combine_or_add(a, b, 0.0) == "rejected: longer than L_max"  # |a| would be 4
+    assert a.children == {}
+    assert ms.combine_or_add(d, b, 0.0) == "rejected: cycle"  # b reaches d
+    e = ms.primitive(4, 0)
+    assert ms.combine_or_add(d, e, 0.0) == "rejected: an ancestor longer than L_max"  # |b| would be 4
+    assert (b.length, c.length, d.length) == (3, 2, 1)
+
+
+def test_softmax_probabilities_eq8_and_stability():
+    agent = LCRSAgent(1, 3, LCRSConfig(tau=0.5), seed=0)
+    for m, q in zip(agent.macros.candidates(0), (0.0, 1.0, 2.0), strict=True):
+        m.q = q
+    p = [x for _, x in agent.probabilities(0)]
+    z = 1 + math.exp(2) + math.exp(4)
+    assert p == pytest.approx([1 / z, math.exp(2) / z, math.exp(4) / z])
+    counts = np.bincount([agent.select(0).action for _ in range(20000)], minlength=3) / 20000
+    assert counts == pytest.approx(p, abs=0.01)
+    for m, q in zip(agent.macros.candidates(0), (1e6, 1e6 - 1, -1e6), strict=True):
+        m.q = q
+    p = [x for _, x in agent.probabilities(0)]
+    assert p[0] == pytest.approx(1 / (1 + math.exp(-2))) and p[2] == 0.0
+    assert agent.select(0).action in (0, 1)
+
+
+SMALL = {"field_size": 160, "n_obstacles": 3, "obstacle_size": (15, 30), "layout_seed": 1}
+
+
+def test_same_seed_same_run_and_exact_resume(tmp_path):
+    env, a = make_variant("lcrs", seed=3, **SMALL)
+    ra = train(env, a, 8, seed=3)
+    env2, b = make_variant("lcrs", seed=3, **SMALL)
+    rb = train(env2, b, 4, seed=3)
+    b.save(tmp_path / "agent.json")
+    c = LCRSAgent.load(tmp_path / "agent.json")
+    env3, _ = make_variant("lcrs", seed=0, **SMALL)
+    rc = train(env3, c, 4, seed=3)
+    assert [r.steps for r in ra] == [r.steps for r in rb + rc]
+    assert [r.ret for r in ra] == [r.ret for r in rb + rc]
+    assert json.dumps(a.state_dict()) == json.dumps(c.state_dict())
+    assert a.max_macro_length > 1 and sum(a.generated.values()) > 0  # generated, and survived the round trip
+
+
+def test_checkpoint_preserves_shared_children(tmp_path):
+    agent = fig2_agent()
+    agent.save(tmp_path / "a.json")
+    ms = LCRSAgent.load(tmp_path / "a.json").macros
+    m_i, m_k = ms.primitive(S_I, 0), ms.primitive(S_K, 0)
+    assert m_i.children[S_J] is m_k.children[S_J] and m_i.length == 3
+
+
+def test_bad_checkpoints_are_rejected(tmp_path):
+    agent = fig2_agent()
+    good = agent.state_dict()
+    p = tmp_path / "x.json"
+    p.write_text(json.dumps(good)[:-20])
+    with pytest.raises(CheckpointError, match="corrupt JSON"):
+        LCRSAgent.load(p)
+    cases = [
+        ({**good, "version": 99}, "unsupported checkpoint version 99"),
+        ({**good, "format": "pickle"}, "not an LCRS checkpoint"),
+        ({**good, "macros": good["macros"][:2]}, "shorter than the Step 0"),
+        ({**good, "config": {**good["config"], "alpha": 7}}, "alpha must be"),
+    ]
+    cyc = json.loads(json.dumps(good))
+    cyc["macros"][S_J][4] = [S_I]  # m_j -> m_i, while m_i -> m_j: a cycle
+    cases.append((cyc, "cycle"))
+    bad_child = json.loads(json.dumps(good))
+    bad_child["macros"][0][4] = [999]
+    cases.append((bad_child, "bad children"))
+    for data, match in cases:
+        p.write_text(json.dumps(data))
+        with pytest.raises(CheckpointError, match=match):
+            LCRSAgent.load(p)
+    assert issubclass(CheckpointError, ValueError)
+
+
+def test_save_is_atomic(tmp_path, monkeypatch):
+    agent = fig2_agent()
+    path = tmp_path / "agent.json"
+    agent.save(path)
+    before = path.read_text()
+    import lcrs_agent.checkpoint as ck
+
+    def boom(*a, **k):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(ck.os, "fsync", boom)
+    agent.macros.macros[0].q = 123.0
+    with pytest.raises(OSError, match="disk full"):
+        agent.save(path)
+    assert path.read_text() == before
+    assert [f.name for f in tmp_path.iterdir()] == ["agent.json"]  # no temp file left behind
+
+
+def test_config_validation():
+    for kw, match in [
+        ({"alpha": 1.5}, "alpha must be a finite number in \\[0.0, 1.0\\]"),
+        ({"gamma": -0.1}, "gamma"),
+        ({"tau": 0}, "tau must be a finite number in \\(0.0"),
+        ({"history_size": 2}, "history_size must be an integer \\[3"),
+        ({"max_length": 0}, "max_length"),
+        ({"c1": 0}, "c1"),
+        ({"beta2": -1}, "beta2"),
+        ({"macros": 1}, "macros must be True or False"),
+        ({"max_repeats": -1}, "max_repeats"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            LCRSConfig(**kw)
+    with pytest.raises(ValueError, match="variant must be one of"):
+        make_variant("dqn")
+    with pytest.raises(ValueError, match="Discrete observation_space"):
+        LCRSAgent.for_env(gym.make("CartPole-v1"))
+
+
+def test_variants_are_wired_to_their_envs():
+    for name, n_states, macros in [
+        ("lcrs", 54, True),
+        ("sarsa_s", 54, False),
+        ("sarsa_m", 27, True),
+        ("sarsa", 27, False),
+    ]:
+        env, agent = make_variant(name, **SMALL)
+        assert env.observation_space.n == agent.n_states == n_states
+        assert agent.config.macros is macros and agent.n_macros == n_states * 3
+    with pytest.raises(ValueError, match="variant 'sarsa' has macros=False"):
+        make_variant("sarsa", agent_config={"macros": True})
+
+
+def test_inspection_text():
+    ms = fig2_agent().macros
+    tree = ms.tree(ms.primitive(S_I, 0))
+    assert tree.splitlines()[0].startswith("m0 [0] -> 0  Q=+0.000 |m|=3")
+    assert "├── m1 [1] -> 0" in tree and "└── m2 [2] -> 0" in tree and "    └── m1 [1] -> 0" in tree
+    lines = ms.describe(S_I)
+    assert lines[0] == "M(0):" and "|m|=3 children: m1, m2" in lines[1]
+
+
+def test_learning_happens_on_a_small_fixed_field():
+    env, agent = make_variant("lcrs", seed=0, field_size=200, n_obstacles=4, obstacle_size=(20, 40), layout_seed=0)
+    steps = [r.steps for r in train(env, agent, 60, seed=0)]
+    first, last = np.mean(steps[:10]), np.mean(steps[-10:])
+    assert last < 0.8 * first, (first, last)
