@@ -46,30 +46,43 @@ class Heuristic(_Fixed):
 
 
 class RandomBounce(_Fixed):
-    """Robot-vacuum bounce: forward until an obstacle is in front, then turn a random 45-315 degrees.
+    """Robot-vacuum bounce: forward until an obstacle is in front, bump, then turn a random 45-315 degrees.
 
-    The turn is 1-7 rotations of 45 degrees in one random direction, drawn from
+    "In front" is the front reading ``obstacle_reading`` or closer. The robot
+    then moves ``bump_steps`` more steps forward (default 1: a close reading
+    leaves it 10-20 px short of the obstacle, and that strip would otherwise
+    never be swept; a blocked step just costs a step), then turns 1-7
+    rotations of 45 degrees in one random direction. Randomness comes from
     the policy's own RNG; ``begin_episode`` does not reseed it, so a run of
     episodes is reproducible from ``seed`` alone.
     """
 
-    def __init__(self, seed: int | None = None, obstacle_reading: str = "close") -> None:
+    def __init__(self, seed: int | None = None, obstacle_reading: str = "close", bump_steps: int = 1) -> None:
         self.threshold = _threshold(obstacle_reading)
+        if not (isinstance(bump_steps, int) and 0 <= bump_steps <= 10):
+            raise ValueError(f"bump_steps must be an integer in [0, 10], got {bump_steps!r}")
+        self.bump_steps = bump_steps
         self.rng = random.Random(seed)
-        self._turns = 0
+        self._bumps = self._turns = 0
         self._turn = ROTATE_LEFT
 
     def begin_episode(self, obs: int) -> None:
-        self._turns = 0
+        self._bumps = self._turns = 0
 
     def act(self, obs: int) -> int:
-        if self._turns == 0 and decode_obs(obs).front >= self.threshold:
-            self._turns = self.rng.randint(1, 7)
-            self._turn = self.rng.choice((ROTATE_LEFT, ROTATE_RIGHT))
         if self._turns:
             self._turns -= 1
             return self._turn
-        return FORWARD
+        if decode_obs(obs).front < self.threshold:
+            self._bumps = 0
+            return FORWARD
+        if self._bumps < self.bump_steps:
+            self._bumps += 1
+            return FORWARD
+        self._bumps = 0
+        self._turns = self.rng.randint(1, 7) - 1
+        self._turn = self.rng.choice((ROTATE_LEFT, ROTATE_RIGHT))
+        return self._turn
 
 
 class RandomPolicy(_Fixed):

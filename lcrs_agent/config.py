@@ -31,7 +31,7 @@ class LCRSConfig:
     beta2: float = 1.0
     macros: bool = True
     """Generate macros (LCRS, sarsa_m). False keeps the primitive rules only (sarsa_s, sarsa)."""
-    max_repeats: int = 8
+    max_repeats: int = 2
     """Step 3 bound: a rule applied this many extra times with no change of state ends its macro."""
     initial_q: float = 0.0
     """Q of the Step 0 macros."""

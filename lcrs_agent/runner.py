@@ -41,50 +41,90 @@ class EpisodeResult:
     seconds: float = 0.0
 
 
+class EpisodeTracker:
+    """Per-episode bookkeeping: steps, return, and the step each coverage mark was first reached.
+
+    ``run_episode`` feeds it; so does any loop we do not own (SB3's ``learn``),
+    through :class:`TrackEpisodes`.
+    """
+
+    def __init__(self, info: dict[str, Any]) -> None:
+        self.t0 = time.perf_counter()
+        self.steps, self.ret = 0, 0.0
+        self.coverage = info.get("coverage")
+        self.reached: dict[float, int] = {}
+        self._i = 0
+        self._next = 2.0
+        if self.coverage is not None:
+            self._advance()
+
+    def _advance(self) -> None:
+        marks, cov = COVERAGE_MARKS, self.coverage
+        while self._i < len(marks) and cov >= marks[self._i]:
+            self.reached[marks[self._i]] = self.steps
+            self._i += 1
+        self._next = marks[self._i] if self._i < len(marks) else 2.0
+
+    def step(self, reward: float, info: dict[str, Any]) -> None:
+        self.steps += 1
+        self.ret += reward
+        if self.coverage is not None:
+            self.coverage = info["coverage"]
+            if self.coverage >= self._next:
+                self._advance()
+
+    def result(self, terminated: bool, truncated: bool, info: dict[str, Any]) -> EpisodeResult:
+        return EpisodeResult(
+            steps=self.steps,
+            ret=float(self.ret),
+            terminated=bool(terminated),
+            truncated=bool(truncated),
+            coverage=None if self.coverage is None else float(self.coverage),
+            coverage_steps=self.reached,
+            lower_bound_steps=info.get("lower_bound_steps"),
+            seconds=time.perf_counter() - self.t0,
+        )
+
+
 def run_episode(env: gym.Env, policy: Policy, seed: int | None = None, max_steps: int | None = None) -> EpisodeResult:
     """Run one episode of ``policy`` in ``env``, from ``env.reset(seed=seed)`` to its end.
 
     ``max_steps`` (optional) truncates the episode early; the policy then sees
     ``truncated=True`` like a TimeLimit.
     """
-    t0 = time.perf_counter()
     obs, info = env.reset(seed=seed)
     policy.begin_episode(obs)
-    marks = COVERAGE_MARKS
-    cov = info.get("coverage")
-    reached: dict[float, int] = {}
-    i_mark = 0
-    if cov is not None:
-        while i_mark < len(marks) and cov >= marks[i_mark]:
-            reached[marks[i_mark]] = 0
-            i_mark += 1
-    steps, ret = 0, 0.0
-    next_mark = marks[i_mark] if i_mark < len(marks) else 2.0
+    tracker = EpisodeTracker(info)
     terminated = truncated = False
     while not (terminated or truncated):
         action = policy.act(obs)
         obs, reward, terminated, truncated, info = env.step(action)
-        steps += 1
-        ret += reward
-        if max_steps is not None and steps >= max_steps and not terminated:
+        tracker.step(reward, info)
+        if max_steps is not None and tracker.steps >= max_steps and not terminated:
             truncated = True
         policy.observe(reward, obs, terminated, truncated)
-        if cov is not None:
-            cov = info["coverage"]
-            while cov >= next_mark:
-                reached[next_mark] = steps
-                i_mark += 1
-                next_mark = marks[i_mark] if i_mark < len(marks) else 2.0
-    return EpisodeResult(
-        steps=steps,
-        ret=float(ret),
-        terminated=bool(terminated),
-        truncated=bool(truncated),
-        coverage=None if cov is None else float(cov),
-        coverage_steps=reached,
-        lower_bound_steps=info.get("lower_bound_steps"),
-        seconds=time.perf_counter() - t0,
-    )
+    return tracker.result(terminated, truncated, info)
+
+
+class TrackEpisodes(gym.Wrapper):
+    """Records an :class:`EpisodeResult` for every episode that runs through the wrapped env."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.results: list[EpisodeResult] = []
+        self._tracker: EpisodeTracker | None = None
+
+    def reset(self, **kwargs: Any):
+        obs, info = self.env.reset(**kwargs)
+        self._tracker = EpisodeTracker(info)
+        return obs, info
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._tracker.step(float(reward), info)
+        if terminated or truncated:
+            self.results.append(self._tracker.result(terminated, truncated, info))
+        return obs, reward, terminated, truncated, info
 
 
 def episode_seed(seed: int, episode: int) -> int:

@@ -27,6 +27,8 @@ class EpisodeRecord:
     seconds: float
     coverage_steps: dict[float, int] = field(default_factory=dict)
     lower_bound_steps: int | None = None
+    terminated: bool = False
+    truncated: bool = False
 
     def csv_row(self) -> list[object]:
         cov = "" if self.coverage is None else f"{self.coverage:.6f}"
@@ -52,6 +54,8 @@ def _record(episode: int, res: EpisodeResult, agent: LCRSAgent) -> EpisodeRecord
         seconds=res.seconds,
         coverage_steps=res.coverage_steps,
         lower_bound_steps=res.lower_bound_steps,
+        terminated=res.terminated,
+        truncated=res.truncated,
     )
 
 

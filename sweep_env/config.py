@@ -112,8 +112,9 @@ class SweepConfig:
             raise ValueError(
                 f"obstacle_size must be a pair (min, max) of integers, got {self.obstacle_size!r}"
             ) from None
-        lo = check_int("obstacle_size[0]", lo, 1, fs)
-        hi = check_int("obstacle_size[1]", hi, lo, fs)
+        if self.obstacle_grid is None:  # random obstacles must fit in the field
+            lo = check_int("obstacle_size[0]", lo, 1, fs)
+            hi = check_int("obstacle_size[1]", hi, lo, fs)
         set_(self, "obstacle_size", (lo, hi))
         r = check_int("robot_radius", self.robot_radius, 1, fs // 4)
         # A step longer than the robot's diameter could jump over a thin obstacle.

@@ -1,0 +1,197 @@
+"""One evaluation protocol for every agent: N trials x E episodes, trial i on layout seed i with agent seed i.
+
+A trial's record is plain data (JSON-able), so results can cross process
+boundaries and be written to disk: per-episode steps, return, completion,
+final coverage and the first step at each 5 % of coverage, for the learning
+episodes and for optional frozen-evaluation episodes afterwards.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import sweep_env
+from baselines.registry import entry
+from lcrs_agent.runner import Policy, episode_seed, run_episode
+
+VIDEO_MAX_STEPS = 20_000  # a looping policy's video is cut here
+VIDEO_EVERY = 10  # frames: one per 10 steps
+EVAL_SEED_OFFSET = 1_000_000  # frozen evaluation episodes use other reset seeds than learning
+
+
+@dataclass
+class TrialRecord:
+    """Everything one (agent, trial) run produced."""
+
+    agent: str
+    trial: int
+    layout_seed: int | None
+    seed: int
+    episodes: list[dict[str, Any]]
+    """Per-episode records while learning (all episodes of a fixed policy)."""
+    eval_episodes: list[dict[str, Any]] = field(default_factory=list)
+    """Frozen evaluation after learning (learners only)."""
+    lower_bound_steps: int | None = None
+    budget_steps: int = 0
+    """Env steps spent learning: the episodes' steps; SB3 also counts its last, unfinished episode
+    and rounds up to whole rollouts (PPO: multiples of n_steps)."""
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _episode(res: Any) -> dict[str, Any]:
+    """An EpisodeResult or EpisodeRecord as plain data."""
+    return {
+        "steps": res.steps,
+        "ret": res.ret,
+        "terminated": res.terminated,
+        "coverage": res.coverage,
+        "coverage_steps": {f"{k:.2f}": v for k, v in res.coverage_steps.items()},
+    }
+
+
+def trial_env_kwargs(env_kwargs: dict[str, Any], trial: int) -> dict[str, Any]:
+    """The env keywords of trial ``trial``: layout seed = trial (unless a custom map fixes the field)."""
+    if "layout_seed" in env_kwargs:
+        raise ValueError("layout_seed is set by the protocol (trial i uses layout seed i); do not pass it")
+    if env_kwargs.get("layout") is not None:
+        return dict(env_kwargs)
+    return {**env_kwargs, "layout_seed": trial}
+
+
+def _write_media(policy: Policy, env: gym.Env, media: tuple[Path, str], seed: int) -> None:
+    from lcrs_agent.video import record_episode
+    from sweep_env.render import save_png
+
+    folder, name = media
+    _, last = record_episode(env, policy, folder / f"{name}.mp4", seed=seed, every=VIDEO_EVERY)
+    save_png(last, str(folder / f"final_field_{name}.png"))
+
+
+def run_trial(
+    agent: str,
+    trial: int,
+    episodes: int,
+    env_kwargs: dict[str, Any] | None = None,
+    *,
+    eval_episodes: int = 0,
+    budget_steps: int | None = None,
+    media: tuple[Path, str] | None = None,
+) -> TrialRecord:
+    """Run trial ``trial`` of ``agent``: ``episodes`` learning episodes (SB3: ``budget_steps`` steps).
+
+    ``media=(folder, name)`` also writes ``name.mp4`` and ``final_field_name.png``
+    of one episode of the trained (frozen) agent, cut at VIDEO_MAX_STEPS.
+    """
+    spec = entry(agent)
+    kwargs = trial_env_kwargs(env_kwargs or {}, trial)
+    video_kwargs = {
+        **kwargs,
+        "render_mode": "rgb_array",
+        "max_episode_steps": min(kwargs.get("max_episode_steps") or VIDEO_MAX_STEPS, VIDEO_MAX_STEPS),
+    }
+    t0 = time.perf_counter()
+    seed = trial
+    eval_seed = seed + EVAL_SEED_OFFSET
+    results: list[Any]
+    evals: list[Any] = []
+    if spec.kind == "lcrs":
+        from lcrs_agent import evaluate, make_variant, make_variant_env, train
+
+        env, policy = make_variant(spec.target, seed=seed, **kwargs)
+        results = train(env, policy, episodes, seed=seed)
+        evals = evaluate(env, policy, eval_episodes, seed=eval_seed)
+        policy.learning = False
+        make_video_env = partial(make_variant_env, spec.target, **video_kwargs)
+    elif spec.kind == "fixed":
+        env = gym.make(sweep_env.ENV_ID, **kwargs)
+        policy = spec.target(seed)
+        results = [run_episode(env, policy, seed=episode_seed(seed, e)) for e in range(episodes)]
+        make_video_env = partial(gym.make, sweep_env.ENV_ID, **video_kwargs)
+    elif spec.kind == "sb3":
+        from baselines.sb3 import SB3Agent, seed_everything
+
+        if not budget_steps:
+            raise ValueError(f"{agent} needs budget_steps (the LCRS run's steps in the same trial)")
+        policy = SB3Agent(spec.target, gym.make(sweep_env.ENV_ID, **kwargs), seed=seed)
+        results = policy.learn(int(budget_steps))
+        seed_everything(eval_seed)  # SB3's predict draws from the global RNGs
+        eval_env = gym.make(sweep_env.ENV_ID, **kwargs)
+        evals = [run_episode(eval_env, policy, seed=episode_seed(eval_seed, e)) for e in range(eval_episodes)]
+        make_video_env = partial(gym.make, sweep_env.ENV_ID, **video_kwargs)
+    else:  # pragma: no cover - the registry holds only these kinds
+        raise ValueError(f"unknown agent kind {spec.kind!r}")
+    if media is not None:
+        _write_media(policy, make_video_env(), media, episode_seed(eval_seed, 10**6))
+    lower = next((r.lower_bound_steps for r in [*results, *evals] if r.lower_bound_steps is not None), None)
+    return TrialRecord(
+        agent=agent,
+        trial=trial,
+        layout_seed=kwargs.get("layout_seed"),
+        seed=seed,
+        episodes=[_episode(r) for r in results],
+        eval_episodes=[_episode(r) for r in evals],
+        lower_bound_steps=lower,
+        budget_steps=int(policy.model.num_timesteps) if spec.kind == "sb3" else sum(r.steps for r in results),
+        seconds=time.perf_counter() - t0,
+    )
+
+
+@dataclass
+class AgentSummary:
+    """Table IV for one agent, over trials."""
+
+    agent: str
+    trials: int
+    last_mean: float
+    """Mean over trials of each trial's mean steps over its last (up to) 100 learning episodes."""
+    last_std: float
+    """Std over trials of those per-trial means (ddof 0)."""
+    all_mean: float
+    """The same over all learning episodes (the paper's Fig. 9 figure for Heuristics)."""
+    completed: float
+    """Fraction of learning episodes that reached the coverage goal."""
+    eval_mean: float | None
+    lower_bound: float
+    ratio_heuristic: float | None = None
+    ratio_lower_bound: float = float("nan")
+
+
+def summarize(records: list[TrialRecord], last: int = 100, reference: str = "heuristic") -> list[AgentSummary]:
+    """Per-agent summaries, in the order agents first appear in ``records``."""
+    by_agent: dict[str, list[TrialRecord]] = {}
+    for r in records:
+        by_agent.setdefault(r.agent, []).append(r)
+    out = []
+    for name, recs in by_agent.items():
+        per_last = [float(np.mean([e["steps"] for e in r.episodes[-last:]])) for r in recs]
+        per_all = [float(np.mean([e["steps"] for e in r.episodes])) for r in recs]
+        done = [e["terminated"] for r in recs for e in r.episodes]
+        evals = [e["steps"] for r in recs for e in r.eval_episodes]
+        lower = float(np.mean([r.lower_bound_steps for r in recs]))
+        s = AgentSummary(
+            agent=name,
+            trials=len(recs),
+            last_mean=float(np.mean(per_last)),
+            last_std=float(np.std(per_last)),
+            all_mean=float(np.mean(per_all)),
+            completed=float(np.mean(done)),
+            eval_mean=float(np.mean(evals)) if evals else None,
+            lower_bound=lower,
+        )
+        s.ratio_lower_bound = s.last_mean / lower
+        out.append(s)
+    ref = next((s for s in out if s.agent == reference), None)
+    if ref is not None:
+        for s in out:
+            s.ratio_heuristic = s.last_mean / ref.last_mean
+    return out

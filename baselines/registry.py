@@ -1,0 +1,48 @@
+"""Every agent the comparison knows, by name: adding an agent is one entry here."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from baselines.policies import Heuristic, RandomBounce, RandomPolicy
+
+
+@dataclass(frozen=True)
+class AgentEntry:
+    """How to build one agent. ``kind`` picks how the protocol runs it.
+
+    * ``lcrs``: an LCRS variant (``target`` is the variant name), learning during its episodes;
+    * ``fixed``: a fixed policy, ``target(seed)`` builds it;
+    * ``sb3``: a Stable-Baselines3 algorithm (``target`` is 'dqn' or 'ppo'), trained on the
+      step budget of the LCRS run of the same trial.
+    """
+
+    name: str
+    kind: str
+    target: str | Callable[[int], Any]
+    description: str
+
+
+REGISTRY: dict[str, AgentEntry] = {
+    e.name: e
+    for e in (
+        AgentEntry("lcrs", "lcrs", "lcrs", "LCRS: SARSA with macro actions, 54 states"),
+        AgentEntry("sarsa_s", "lcrs", "sarsa_s", "SARSA, 54 states, no macros"),
+        AgentEntry("sarsa_m", "lcrs", "sarsa_m", "SARSA with macros, 27 states (no alpha)"),
+        AgentEntry("sarsa", "lcrs", "sarsa", "SARSA, 27 states, no macros"),
+        AgentEntry("heuristic", "fixed", lambda seed: Heuristic(), "paper's rule: obstacle in front -> left"),
+        AgentEntry("random_bounce", "fixed", lambda seed: RandomBounce(seed=seed), "forward, random turn at obstacles"),
+        AgentEntry("random", "fixed", lambda seed: RandomPolicy(seed=seed), "uniform random actions"),
+        AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),
+        AgentEntry("ppo", "sb3", "ppo", "Stable-Baselines3 PPO"),
+    )
+}
+
+
+def entry(name: str) -> AgentEntry:
+    try:
+        return REGISTRY[name]
+    except KeyError:
+        raise ValueError(f"unknown agent {name!r}; choose from {', '.join(REGISTRY)}") from None

@@ -1,0 +1,117 @@
+"""Stable-Baselines3 DQN and PPO on SweepField-v0's Discrete(54) observation (SB3 one-hot encodes it).
+
+Hyperparameters live in ``HYPERPARAMS`` and nowhere else. They start from
+rl-baselines3-zoo's values for CartPole-v1 (a small discrete task) and change
+only what this task's size forces (see docs/baselines.md):
+
+* one env instead of 8 (every trial learns in its own fixed field, as LCRS
+  does), so PPO's rollout is ``n_steps=1024`` rather than 8 x 32;
+* a 64 x 64 network instead of 256 x 256, and fewer gradient steps per DQN
+  update (32 per 256 env steps instead of 128) and PPO epochs (4 instead of
+  20): the input is a one-hot of 54 states, and the zoo's values cost about
+  ten times more CPU per env step at budgets of ~10^6 steps;
+* gamma 0.99 for both (the zoo's PPO value is 0.98).
+
+Models are saved with SB3's own ``save`` (a zip). Those zip files contain
+pickled Python objects: never load one from a source you do not trust.
+"""
+
+from __future__ import annotations
+
+from os import PathLike
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from lcrs_agent.runner import EpisodeResult, TrackEpisodes
+
+HYPERPARAMS: dict[str, dict[str, Any]] = {
+    "dqn": {
+        "learning_rate": 2.3e-3,
+        "batch_size": 64,
+        "buffer_size": 100_000,
+        "learning_starts": 1000,
+        "gamma": 0.99,
+        "target_update_interval": 10,
+        "train_freq": 256,
+        "gradient_steps": 32,
+        "exploration_fraction": 0.16,
+        "exploration_final_eps": 0.04,
+        "policy_kwargs": {"net_arch": [64, 64]},
+    },
+    "ppo": {
+        "learning_rate": 1e-3,
+        "n_steps": 1024,
+        "batch_size": 256,
+        "n_epochs": 4,
+        "gamma": 0.99,
+        "gae_lambda": 0.8,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "policy_kwargs": {"net_arch": [64, 64]},
+    },
+}
+
+
+def _algo(name: str):
+    import torch
+    from stable_baselines3 import DQN, PPO
+
+    torch.set_num_threads(1)
+    try:
+        return {"dqn": DQN, "ppo": PPO}[name]
+    except KeyError:
+        raise ValueError(f"algo must be 'dqn' or 'ppo', got {name!r}") from None
+
+
+class SB3Agent:
+    """An SB3 model behind the runner's Policy protocol.
+
+    ``learn`` trains through SB3's own loop and returns the episodes it ran
+    (the learning curve); ``act`` serves frozen evaluation through
+    :func:`lcrs_agent.run_episode`. ``deterministic=False`` (default) samples
+    actions as in training: a greedy reactive policy can loop for ever in a
+    fixed field.
+    """
+
+    def __init__(self, algo: str, env: gym.Env, seed: int = 0, deterministic: bool = False, **overrides: Any) -> None:
+        cls = _algo(algo)
+        self.algo = algo
+        self.env = TrackEpisodes(env)
+        params = {**HYPERPARAMS[algo], **overrides}
+        self.model = cls("MlpPolicy", self.env, seed=seed, device="cpu", verbose=0, **params)
+        self.deterministic = deterministic
+
+    def learn(self, total_timesteps: int) -> list[EpisodeResult]:
+        """Train for ``total_timesteps`` env steps; return every episode completed meanwhile.
+
+        SB3 stops at the first whole rollout at or past the budget: PPO may run
+        up to ``n_steps - 1`` steps more; ``model.num_timesteps`` says how many.
+        """
+        if not (isinstance(total_timesteps, int) and total_timesteps >= 1):
+            raise ValueError(f"total_timesteps must be an integer >= 1, got {total_timesteps!r}")
+        start = len(self.env.results)
+        self.model.learn(total_timesteps=total_timesteps, reset_num_timesteps=False)
+        return self.env.results[start:]
+
+    def begin_episode(self, obs: int) -> None:
+        pass
+
+    def act(self, obs: int) -> int:
+        action, _ = self.model.predict(np.asarray(obs), deterministic=self.deterministic)
+        return int(action)
+
+    def observe(self, reward: float, next_obs: int, terminated: bool, truncated: bool) -> None:
+        pass
+
+    def save(self, path: str | PathLike[str]) -> None:
+        """SB3's own zip format (holds pickles: load only files you trust)."""
+        self.model.save(path)
+
+
+def seed_everything(seed: int) -> None:
+    """Seed the global RNGs SB3's ``predict`` draws from (numpy for DQN's epsilon, torch for PPO)."""
+    from stable_baselines3.common.utils import set_random_seed
+
+    set_random_seed(seed)
