@@ -191,13 +191,13 @@ SMALL = {"field_size": 160, "n_obstacles": 3, "obstacle_size": (15, 30), "layout
 
 def test_same_seed_same_run_and_exact_resume(tmp_path):
     env, a = make_variant("lcrs", seed=3, **SMALL)
-    ra = train(env, a, 8, seed=3)
+    ra = train(env, a, 16, seed=3)
     env2, b = make_variant("lcrs", seed=3, **SMALL)
-    rb = train(env2, b, 4, seed=3)
+    rb = train(env2, b, 8, seed=3)
     b.save(tmp_path / "agent.json")
     c = LCRSAgent.load(tmp_path / "agent.json")
     env3, _ = make_variant("lcrs", seed=0, **SMALL)
-    rc = train(env3, c, 4, seed=3)
+    rc = train(env3, c, 8, seed=3)
     assert [r.steps for r in ra] == [r.steps for r in rb + rc]
     assert [r.ret for r in ra] == [r.ret for r in rb + rc]
     assert json.dumps(a.state_dict()) == json.dumps(c.state_dict())
