@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import random
 
-from sweep_env import FORWARD, ROTATE_LEFT, ROTATE_RIGHT, decode_obs
+from sweep_env import FORWARD, ROTATE_LEFT, ROTATE_RIGHT, encode_obs
 from sweep_env.sensors import CLOSE, FAR, READING_NAMES
 
 _READINGS = {"close": CLOSE, "far": FAR}
+FRONT_STRIDE = encode_obs(1, 0, 0, 0)  # 18: obs = front * 18 + ...
+
+
+def _front(obs: int) -> int:
+    """The front reading of an observation: ``decode_obs(obs).front`` without building the tuple."""
+    return int(obs) // FRONT_STRIDE
 
 
 def _threshold(obstacle_reading: str) -> int:
@@ -39,7 +45,7 @@ class Heuristic(_Fixed):
         self.threshold = _threshold(obstacle_reading)
 
     def act(self, obs: int) -> int:
-        return ROTATE_LEFT if decode_obs(obs).front >= self.threshold else FORWARD
+        return ROTATE_LEFT if _front(obs) >= self.threshold else FORWARD
 
     def __repr__(self) -> str:
         return f"Heuristic(obstacle_reading={READING_NAMES[self.threshold]!r})"
@@ -73,7 +79,7 @@ class RandomBounce(_Fixed):
         if self._turns:
             self._turns -= 1
             return self._turn
-        if decode_obs(obs).front < self.threshold:
+        if _front(obs) < self.threshold:
             self._bumps = 0
             return FORWARD
         if self._bumps < self.bump_steps:
