@@ -7,6 +7,8 @@ Trial i of every agent runs on layout seed i with agent seed i. DQN and PPO
 train on the step budget the LCRS run of the same trial used (or --sb3-steps).
 Writes summary.csv, summary.md, learning_curves.png, final_field_<agent>.png,
 <agent>.mp4 and records.json (every episode of every run, the data behind the rest).
+Each run's result is kept in DIR/runs/: an interrupted comparison, rerun,
+does only the runs it had not finished.
 """
 
 from __future__ import annotations
@@ -15,17 +17,18 @@ import argparse
 import csv
 import io
 import json
-import multiprocessing
+import os
 import platform
 import shlex
+import shutil
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from baselines.protocol import AgentSummary, TrialRecord, run_trial, summarize
+from baselines.jobs import Executor, RunSpec, execute
+from baselines.protocol import AgentSummary, TrialRecord, summarize
 from baselines.registry import REGISTRY, entry
 from lcrs_agent.checkpoint import write_json, write_text
 from lcrs_agent.cli import parse_kv
@@ -44,12 +47,7 @@ SUMMARY_COLUMNS = (
 )
 
 
-def _task(args: tuple) -> TrialRecord:
-    agent, trial, episodes, env_kwargs, eval_episodes, budget, media = args
-    return run_trial(agent, trial, episodes, env_kwargs, eval_episodes=eval_episodes, budget_steps=budget, media=media)
-
-
-def run_all(
+def compare_specs(
     agents: list[str],
     trials: int,
     episodes: int,
@@ -57,64 +55,35 @@ def run_all(
     *,
     eval_episodes: int = 0,
     sb3_steps: int | None = None,
-    workers: int = 1,
-    media_dir: Path | None = None,
-    progress: bool = False,
-) -> list[TrialRecord]:
-    """Run every (agent, trial); SB3 agents after LCRS, on its per-trial step budget."""
+    media: bool = True,
+) -> list[RunSpec]:
+    """The runs of a comparison; SB3 agents take the budget of the LCRS run of the same trial."""
     for a in agents:
         entry(a)
     sb3 = [a for a in agents if REGISTRY[a].kind == "sb3"]
     if sb3 and sb3_steps is None and "lcrs" not in agents:
         raise ValueError(f"{', '.join(sb3)} train on the LCRS run's step budget: include lcrs or pass --sb3-steps")
-
-    def media(agent: str, trial: int):
-        return (media_dir, agent) if media_dir is not None and trial == 0 else None
-
-    first = [
-        (a, t, episodes, env_kwargs, eval_episodes, None, media(a, t))
-        for a in agents
-        if a not in sb3
-        for t in range(trials)
-    ]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(agents) * trials, unit="run")
-    records: list[TrialRecord] = []
-
-    def execute(tasks: list[tuple]) -> None:
-        if workers <= 1:
-            for t in tasks:
-                records.append(_task(t))
-                if bar is not None:
-                    bar.update(1)
-            return
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = [pool.submit(_task, t) for t in tasks]
-            for f in as_completed(futures):
-                records.append(f.result())
-                if bar is not None:
-                    bar.update(1)
-
-    try:
-        execute(first)
-        budgets = {r.trial: r.budget_steps for r in records if r.agent == "lcrs"}
-        execute(
-            [
-                (a, t, episodes, env_kwargs, eval_episodes, sb3_steps or budgets[t], media(a, t))
-                for a in sb3
-                for t in range(trials)
-            ]
-        )
-    finally:
-        if bar is not None:
-            bar.close()
-    order = {a: i for i, a in enumerate(agents)}
-    records.sort(key=lambda r: (order[r.agent], r.trial))
-    return records
+    specs: list[RunSpec] = []
+    lcrs_keys: dict[int, str] = {}
+    for a in agents:
+        for t in range(trials):
+            budget_from = None if a not in sb3 or sb3_steps is not None else lcrs_keys[t]
+            spec = RunSpec(
+                a,
+                t,
+                episodes,
+                dict(env_kwargs),
+                eval_episodes,
+                budget_from=budget_from,
+                sb3_steps=sb3_steps if a in sb3 else None,
+                media=a if media and t == 0 else None,
+            )
+            if a == "lcrs":
+                lcrs_keys[t] = spec.key
+            specs.append(spec)
+    if sb3 and sb3_steps is None:  # make sure the budget runs come first in the list
+        specs.sort(key=lambda s: s.agent in sb3)
+    return specs
 
 
 def _fmt(v: float | None, digits: int = 0) -> str:
@@ -229,7 +198,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         metavar="KEY=VALUE",
         help="any SweepField-v0 keyword (or max_episode_steps)",
     )
-    p.add_argument("--workers", type=int, default=1, help="parallel processes")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
     p.add_argument("--no-media", action="store_true", help="skip the videos and final-field pictures")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--out", required=True)
@@ -245,19 +214,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     env_kwargs = parse_kv(args.env_arg, "--env-arg")
     t0 = time.perf_counter()
     try:
-        records = run_all(
+        specs = compare_specs(
             agents,
             args.trials,
             args.episodes,
             env_kwargs,
             eval_episodes=args.eval_episodes,
             sb3_steps=args.sb3_steps,
-            workers=args.workers,
-            media_dir=None if args.no_media else out,
-            progress=not args.no_progress,
+            media=not args.no_media,
         )
+        results = execute(specs, out / "runs", Executor(args.workers), progress=not args.no_progress)
     except ValueError as err:
         raise SystemExit(f"error: {err}") from None
+    records = [results[s.key] for s in sorted(specs, key=lambda s: (agents.index(s.agent), s.trial))]
+    for s in specs:
+        for name in (f"{s.media}.mp4", f"final_field_{s.media}.png") if s.media else ():
+            src = out / "runs" / f"{s.key}.{name}"
+            if src.exists():
+                shutil.copyfile(src, out / name)
     wall = time.perf_counter() - t0
     header = (
         f"{args.trials} trials x {args.episodes} episodes (trial i: layout seed i, agent seed i); "

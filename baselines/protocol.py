@@ -68,12 +68,17 @@ def trial_env_kwargs(env_kwargs: dict[str, Any], trial: int) -> dict[str, Any]:
     return {**env_kwargs, "layout_seed": trial}
 
 
-def _write_media(policy: Policy, env: gym.Env, media: tuple[Path, str], seed: int) -> None:
-    from lcrs_agent.video import record_episode
+def _write_media(policy: Policy, env: gym.Env, media: tuple[Path, str], seed: int, video: bool) -> None:
     from sweep_env.render import save_png
 
     folder, name = media
-    _, last = record_episode(env, policy, folder / f"{name}.mp4", seed=seed, every=VIDEO_EVERY)
+    if video:
+        from lcrs_agent.video import record_episode
+
+        _, last = record_episode(env, policy, folder / f"{name}.mp4", seed=seed, every=VIDEO_EVERY)
+    else:
+        run_episode(env, policy, seed=seed)
+        last = env.render()
     save_png(last, str(folder / f"final_field_{name}.png"))
 
 
@@ -86,11 +91,13 @@ def run_trial(
     eval_episodes: int = 0,
     budget_steps: int | None = None,
     media: tuple[Path, str] | None = None,
+    video: bool = True,
 ) -> TrialRecord:
     """Run trial ``trial`` of ``agent``: ``episodes`` learning episodes (SB3: ``budget_steps`` steps).
 
-    ``media=(folder, name)`` also writes ``name.mp4`` and ``final_field_name.png``
-    of one episode of the trained (frozen) agent, cut at VIDEO_MAX_STEPS.
+    ``media=(folder, name)`` also writes ``name.mp4`` (unless ``video`` is False)
+    and ``final_field_name.png`` of one episode of the trained (frozen) agent,
+    cut at VIDEO_MAX_STEPS.
     """
     spec = entry(agent)
     kwargs = trial_env_kwargs(env_kwargs or {}, trial)
@@ -131,7 +138,7 @@ def run_trial(
     else:  # pragma: no cover - the registry holds only these kinds
         raise ValueError(f"unknown agent kind {spec.kind!r}")
     if media is not None:
-        _write_media(policy, make_video_env(), media, episode_seed(eval_seed, 10**6))
+        _write_media(policy, make_video_env(), media, episode_seed(eval_seed, 10**6), video)
     lower = next((r.lower_bound_steps for r in [*results, *evals] if r.lower_bound_steps is not None), None)
     return TrialRecord(
         agent=agent,

@@ -1,0 +1,186 @@
+"""Resumable execution of independent runs: one result file per run, on local processes or Ray.
+
+A run is a :class:`RunSpec`: an agent, a trial and everything that decides its
+result. Its key is a hash of exactly that, so changing a setting changes the
+key and a stale result is never reused. The driver writes each finished run's
+files atomically, its JSON last (the JSON is the mark of a finished run);
+rerunning skips every run whose JSON exists. Workers return data instead of
+writing, so Ray workers on other machines need no shared filesystem.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing
+import os
+import tempfile
+from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from baselines.protocol import TrialRecord, run_trial
+from baselines.registry import entry
+from lcrs_agent.checkpoint import write_json
+
+RESULT_VERSION = 1  # bump when a code change alters what a run produces
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that decides one run's result."""
+
+    agent: str
+    trial: int
+    episodes: int
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    eval_episodes: int = 0
+    budget_from: str | None = None
+    """Key of the run whose ``budget_steps`` an SB3 run trains on (the LCRS run of its trial)."""
+    sb3_steps: int | None = None
+    media: str | None = None
+    """Write ``<media>.mp4`` and ``final_field_<media>.png`` of one frozen episode."""
+    video: bool = True
+
+    def canonical(self) -> dict[str, Any]:
+        return json.loads(json.dumps({**asdict(self), "version": RESULT_VERSION}, sort_keys=True))
+
+    @property
+    def key(self) -> str:
+        text = json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
+        return f"{self.agent}-t{self.trial}-" + hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _job(spec: RunSpec, budget: int | None) -> tuple[dict[str, Any], dict[str, bytes]]:
+    """Run one spec in this process; return its record and media files as bytes."""
+    with tempfile.TemporaryDirectory() as tmp:
+        media = (Path(tmp), spec.media) if spec.media else None
+        rec = run_trial(
+            spec.agent,
+            spec.trial,
+            spec.episodes,
+            spec.env_kwargs,
+            eval_episodes=spec.eval_episodes,
+            budget_steps=budget,
+            media=media,
+            video=spec.video,
+        )
+        files = {p.name: p.read_bytes() for p in Path(tmp).iterdir() if not p.name.startswith(".tmp-")}
+    return rec.to_dict(), files
+
+
+def result_path(folder: Path, key: str) -> Path:
+    return folder / f"{key}.json"
+
+
+def load_result(folder: Path, key: str) -> TrialRecord | None:
+    path = result_path(folder, key)
+    if not path.exists():
+        return None
+    data = json.loads(path.read_text())
+    return TrialRecord(**data["record"])
+
+
+class Executor:
+    """Runs ``_job`` calls inline, in local processes, or as Ray tasks."""
+
+    def __init__(self, workers: int = 1, ray_address: str | None = None) -> None:
+        if not (isinstance(workers, int) and workers >= 1):
+            raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+        self.workers, self.ray_address = workers, ray_address
+
+    def map(self, calls: list[tuple[RunSpec, int | None]], done: Callable[[RunSpec, tuple], None]) -> None:
+        if not calls:
+            return
+        if self.ray_address is not None:
+            self._ray(calls, done)
+        elif self.workers == 1:
+            for spec, budget in calls:
+                done(spec, _job(spec, budget))
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx) as pool:
+                pending = {pool.submit(_job, s, b): s for s, b in calls}
+                while pending:
+                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for f in finished:
+                        done(pending.pop(f), f.result())
+
+    def _ray(self, calls: list[tuple[RunSpec, int | None]], done: Callable[[RunSpec, tuple], None]) -> None:
+        try:
+            import ray
+        except ImportError:
+            raise ValueError("--ray needs Ray: pip install 'sweepfield[cluster]'") from None
+        if not ray.is_initialized():
+            if self.ray_address == "local":
+                ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False)
+            else:
+                ray.init(address=self.ray_address, log_to_driver=False)
+        remote = ray.remote(num_cpus=1)(_job)
+        pending = {remote.remote(s, b): s for s, b in calls}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                done(pending.pop(ref), ray.get(ref))
+
+
+def execute(
+    specs: Iterable[RunSpec],
+    folder: str | os.PathLike[str],
+    executor: Executor | None = None,
+    progress: bool = False,
+) -> dict[str, TrialRecord]:
+    """Run every spec not already finished in ``folder``; return all their records by key."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for stale in folder.glob(".tmp-*"):  # left by a killed driver: never a result
+        stale.unlink()
+    specs = list({s.key: s for s in specs}.values())
+    for s in specs:
+        entry(s.agent)
+    executor = executor or Executor()
+    results = {s.key: r for s in specs if (r := load_result(folder, s.key)) is not None}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(specs), initial=len(results), unit="run", smoothing=0.1)
+
+    def done(spec: RunSpec, out: tuple[dict[str, Any], dict[str, bytes]]) -> None:
+        record, files = out
+        for name, data in files.items():
+            tmp = folder / f".tmp-{spec.key}.{name}"
+            tmp.write_bytes(data)
+            tmp.replace(folder / f"{spec.key}.{name}")
+        write_json(
+            result_path(folder, spec.key),
+            {
+                "version": RESULT_VERSION,
+                "key": spec.key,
+                "spec": spec.canonical(),
+                "record": record,
+                "files": sorted(files),
+            },
+        )
+        results[spec.key] = TrialRecord(**record)
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        # Wave 1: runs that need nothing; wave 2: runs whose budget comes from a wave-1 run.
+        first = [(s, s.sb3_steps) for s in specs if s.key not in results and s.budget_from is None]
+        executor.map(first, done)
+        second = []
+        for s in specs:
+            if s.key in results or s.budget_from is None:
+                continue
+            if s.budget_from not in results:
+                raise ValueError(f"run {s.key} takes its budget from {s.budget_from}, which is not among the runs")
+            second.append((s, results[s.budget_from].budget_steps))
+        executor.map(second, done)
+    finally:
+        if bar is not None:
+            bar.close()
+    return results

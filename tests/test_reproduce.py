@@ -1,0 +1,136 @@
+"""The resumable runner (local processes and Ray) and the reproduction report."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from baselines import jobs
+from baselines.experiments import FIG5_MARKS, Plan, fig5_ratio, plan_runs, spearman, steps_to_marks, window_mean
+from baselines.jobs import Executor, RunSpec, execute
+from baselines.protocol import TrialRecord
+from baselines.report import build_report, reproduce
+
+TINY_ENV = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25), "max_episode_steps": 3000}
+TINY = Plan(
+    name="tiny", trials=2, episodes=4, thetas=(0.0, 0.5, 1.0), deep_trials=1, deep_steps=1500, env_kwargs=TINY_ENV
+)
+
+
+def trace(steps_at: list[dict[float, int]], total: list[int]) -> TrialRecord:
+    eps = [
+        {
+            "steps": n,
+            "ret": 0.0,
+            "terminated": True,
+            "coverage": 0.8,
+            "coverage_steps": {f"{m:.2f}": s for m, s in marks.items()},
+        }
+        for marks, n in zip(steps_at, total, strict=True)
+    ]
+    return TrialRecord("lcrs", 0, 0, 0, eps)
+
+
+def test_steps_to_each_sweeping_rate_on_a_hand_made_trace():
+    rec = trace(
+        [{0.05: 10, 0.10: 30, 0.80: 400}, {0.05: 20, 0.10: 50, 0.80: 600}, {0.05: 99, 0.80: 999}], [400, 600, 999]
+    )
+    got = steps_to_marks(rec, 0, 2)
+    assert got[0.05] == 15 and got[0.10] == 40 and got[0.80] == 500
+    assert got[0.15] != got[0.15]  # never reached in the window: nan
+    assert window_mean(rec, 0, 2) == 500 and window_mean(rec, 1, 3) == 799.5
+    high = [trace([{m: 2 * int(100 * m) for m in FIG5_MARKS}], [160])]
+    low = [
+        trace([{m: int(100 * m) for m in FIG5_MARKS}], [80]),
+        trace([{m: 3 * int(100 * m) for m in FIG5_MARKS}], [240]),
+    ]
+    ratio = fig5_ratio(high, low, 0, 1)  # 2x against the mean of 1x and 3x
+    assert all(r == pytest.approx(1.0) for r in ratio.values())
+
+
+def test_spearman():
+    assert spearman([0, 1, 2, 3], [10, 8, 5, 1]) == pytest.approx(-1.0)
+    assert spearman([0, 1, 2, 3], [1, 2, 2, 3]) == pytest.approx(0.9486833)
+
+
+def test_keys_follow_settings():
+    a = RunSpec("lcrs", 0, 200, {"theta": 0.5})
+    assert a.key == RunSpec("lcrs", 0, 200, {"theta": 0.5}).key
+    assert a.key != RunSpec("lcrs", 0, 200, {"theta": 0.55}).key
+    assert a.key != RunSpec("lcrs", 1, 200, {"theta": 0.5}).key
+    assert a.key != RunSpec("lcrs", 0, 201, {"theta": 0.5}).key
+    # Experiment 2's LCRS run is experiment 1's theta = 100 % run: computed once.
+    runs = plan_runs(TINY)["paper"]
+    keys = [s.key for _, s in runs]
+    assert len(keys) - len(set(keys)) == TINY.trials
+
+
+def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
+    out = tmp_path / "rep"
+    reproduce(out, TINY, workers=2, ray=None, progress=False)
+    specs = {s.key for stage in plan_runs(TINY).values() for _, s in stage}
+    assert {p.stem for p in (out / "runs").glob("*.json")} == specs
+    for p in (out / "runs").glob("*.json"):
+        data = json.loads(p.read_text())
+        assert data["key"] == p.stem and len(data["record"]["episodes"]) >= 1
+
+    def no_work(*a, **k):
+        raise AssertionError("a finished run was run again")
+
+    monkeypatch.setattr(jobs, "_job", no_work)
+    reproduce(out, TINY, workers=1, ray=None, progress=False)
+    timing = json.loads((out / "timing.json").read_text())
+    assert [t["new_runs"] for t in timing] == [16, 2, 0, 0]
+
+    text = build_report(out, tmp_path / "docs")
+    for fig in ("fig4_theta.png", "fig5_ratio.png", "fig6_field.png", "fig9_steps.png"):
+        assert (tmp_path / "docs" / "figures" / fig).stat().st_size > 1000
+    assert "| lcrs |" in text and "| 4490 |" in text and "Spearman" in text
+    assert (tmp_path / "docs" / "REPRODUCTION.md").read_text() == text
+    assert "have no result yet" not in text
+
+
+def test_runner_on_local_ray(tmp_path):
+    ray = pytest.importorskip("ray")
+    specs = [RunSpec("random", t, 2, TINY_ENV) for t in range(2)] + [RunSpec("lcrs", 0, 2, TINY_ENV)]
+    try:
+        res = execute(specs, tmp_path, Executor(2, "local"))
+    finally:
+        ray.shutdown()
+    assert set(res) == {s.key for s in specs}
+    assert all((tmp_path / f"{s.key}.json").exists() for s in specs)
+    assert res[specs[0].key].episodes == execute(specs[:1], tmp_path / "again")[specs[0].key].episodes
+
+
+KILL_SCRIPT = """
+import sys
+from baselines.jobs import RunSpec, execute
+env = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25), "max_episode_steps": 3000}
+specs = [RunSpec("random", t, 40, env) for t in range(200)]
+print("start", flush=True)
+execute(specs, sys.argv[1])
+"""
+
+
+def test_killed_run_leaves_no_partial_file(tmp_path):
+    folder = tmp_path / "runs"
+    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(folder)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "start"
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list(folder.glob("*.json"))) < 3:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    finished = list(folder.glob("*.json"))
+    assert 3 <= len(finished) < 200
+    for p in finished:  # every result file is whole
+        assert json.loads(p.read_text())["record"]["episodes"]
+    specs = [RunSpec("random", t, 40, TINY_ENV) for t in range(len(finished) + 2)]
+    res = execute(specs, folder)
+    assert len(res) == len(specs) and not list(Path(folder).glob(".tmp-*"))
