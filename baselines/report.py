@@ -153,7 +153,8 @@ def build_report(run_dir: Path, dest: Path) -> str:
             "| --- | ---: | ---: | ---: | ---: | --- |",
         ]
         md += [
-            f"| {t['stage']} | {t['runs']} | {t['new_runs']} | {t['wall_seconds']:.0f} s | {t['workers']} | {t['when']} |"
+            f"| {t['stage']} | {t['runs']} | {t['new_runs']} | {t['wall_seconds']:.0f} s | {t['workers']} "
+            f"| {t['when']} |"
             for t in timing
             if t["plan"] == plan.name
         ]
@@ -197,7 +198,8 @@ def build_report(run_dir: Path, dest: Path) -> str:
             *[f"| {t:.0%} | {m:.0f} | {s:.0f} | {n} |" for t, m, s, n in theta_rows],
             "",
             f"Paper: steps fall as theta grows, minimum {PAPER_FIG4_MIN} at theta = 100 %. Ours: minimum "
-            f"{best[1]:.0f} at theta = {best[0]:.0%}; at {theta_rows[0][0]:.0%} {theta_rows[0][1]:.0f}, at {theta_rows[-1][0]:.0%} "
+            f"{best[1]:.0f} at theta = {best[0]:.0%}; at {theta_rows[0][0]:.0%} {theta_rows[0][1]:.0f}, "
+            f"at {theta_rows[-1][0]:.0%} "
             f"{theta_rows[-1][1]:.0f} (ratio {theta_rows[-1][1] / theta_rows[0][1]:.2f}); Spearman rank correlation "
             f"between theta and mean steps {rho} (-1 would be a strictly falling curve).",
             "",
@@ -236,7 +238,8 @@ def build_report(run_dir: Path, dest: Path) -> str:
             t4[v] = (float(np.mean(per)), float(np.std(per)), len(recs))
     if t4:
         md += [
-            f"| algorithm | mean steps, episodes {lo}-{hi - 1} | std over trials | paper | ours / paper | / LCRS (ours) | / LCRS (paper) |",
+            f"| algorithm | mean steps, episodes {lo}-{hi - 1} | std over trials | paper | ours / paper "
+            "| / LCRS (ours) | / LCRS (paper) |",
             "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
         ]
         base = t4.get("lcrs", (float("nan"),))[0]
