@@ -176,9 +176,13 @@ def execute(
         for s in specs:
             if s.key in results or s.budget_from is None:
                 continue
-            if s.budget_from not in results:
-                raise ValueError(f"run {s.key} takes its budget from {s.budget_from}, which is not among the runs")
-            second.append((s, results[s.budget_from].budget_steps))
+            source = results.get(s.budget_from) or load_result(folder, s.budget_from)
+            if source is None:
+                raise ValueError(
+                    f"run {s.key} takes its budget from run {s.budget_from}, which has no result: "
+                    "run it first (sweepfield reproduce runs the paper stage before the deep one)"
+                )
+            second.append((s, source.budget_steps))
         executor.map(second, done)
     finally:
         if bar is not None:

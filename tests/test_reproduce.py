@@ -96,6 +96,19 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     assert "have no result yet" not in text
 
 
+def test_deep_stage_takes_the_budget_of_the_lcrs_run(tmp_path):
+    plan = Plan(name="tiny2", trials=1, episodes=2, thetas=(1.0,), deep_trials=1, deep_steps=None, env_kwargs=TINY_ENV)
+    with pytest.raises(ValueError, match="has no result: run it first"):
+        reproduce(tmp_path, plan, workers=1, ray=None, progress=False, stages=("deep",))
+    reproduce(tmp_path, plan, workers=1, ray=None, progress=False)
+    runs = plan_runs(plan)
+    lcrs = next(s for _, s in runs["paper"] if s.agent == "lcrs")
+    budget = jobs.load_result(tmp_path / "runs", lcrs.key).budget_steps
+    for _, s in runs["deep"]:
+        assert s.budget_from == lcrs.key
+        assert budget <= jobs.load_result(tmp_path / "runs", s.key).budget_steps < budget + 1024
+
+
 def test_runner_on_local_ray(tmp_path):
     ray = pytest.importorskip("ray")
     specs = [RunSpec("random", t, 2, TINY_ENV) for t in range(2)] + [RunSpec("lcrs", 0, 2, TINY_ENV)]
