@@ -141,7 +141,7 @@ def plot_curves(records: list[TrialRecord], path: Path, title: str) -> None:
             continue
         arr = np.array([x[:n] for x in runs], dtype=float)
         mean = arr.mean(axis=0)
-        (line,) = ax.plot(np.arange(n), mean, lw=1.5, label=agent)
+        (line,) = ax.plot(np.arange(n), mean, lw=1.5, label=agent, marker="o" if n < 5 else None)
         if len(runs) > 1:
             ax.fill_between(np.arange(n), arr.min(axis=0), arr.max(axis=0), color=line.get_color(), alpha=0.15)
     lower = np.mean([r.lower_bound_steps for r in records])

@@ -279,7 +279,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
         n = min(len(r.episodes) for r in recs)
         arr = np.array([[e["steps"] for e in r.episodes[:n]] for r in recs], dtype=float)
         if n:
-            (line,) = ax.plot(np.arange(n), arr.mean(axis=0), lw=1.2, label=name)
+            (line,) = ax.plot(np.arange(n), arr.mean(axis=0), lw=1.2, label=name, marker="o" if n < 5 else None)
             ax.fill_between(np.arange(n), arr.min(axis=0), arr.max(axis=0), color=line.get_color(), alpha=0.12)
         all_steps = [e["steps"] for r in recs for e in r.episodes]
         done = np.mean([e["terminated"] for r in recs for e in r.episodes])
