@@ -129,6 +129,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
     figs.mkdir(parents=True, exist_ok=True)
     lo, hi = plan.window
     missing = 0
+    findings: list[str] = []  # the discussion, one data-backed sentence per claim of the paper
     md: list[str] = [
         "# Reproduction report",
         "",
@@ -189,7 +190,14 @@ def build_report(run_dir: Path, dest: Path) -> str:
         fig.tight_layout()
         _savefig(fig, figs / "fig4_theta.png")
         best = min(theta_rows, key=lambda r: r[1])
-        rho = f"{spearman(th, mean):+.2f}" if len(th) > 2 else "n/a (fewer than 3 values)"
+        rho_val = spearman(th, mean) if len(th) > 2 else float("nan")
+        rho = f"{rho_val:+.2f}" if len(th) > 2 else "n/a (fewer than 3 values)"
+        falls = rho_val < -0.5 and best[0] >= max(th) - 0.1
+        findings.append(
+            f"**Fig. 4 (steps fall as theta grows, best at 100 %): {'agrees' if falls else 'does not agree'}.** "
+            f"Rank correlation {rho}, best theta {best[0]:.0%} ({best[1]:.0f} steps), "
+            f"{theta_rows[-1][0]:.0%} / {theta_rows[0][0]:.0%} = {theta_rows[-1][1] / theta_rows[0][1]:.2f}."
+        )
         md += [
             "![Fig. 4](figures/fig4_theta.png)",
             "",
@@ -215,6 +223,14 @@ def build_report(run_dir: Path, dest: Path) -> str:
         fig.tight_layout()
         _savefig(fig, figs / "fig5_ratio.png")
         first = [ratio[m] for m in FIG5_MARKS if m <= 0.4]
+        flat = all(0.85 <= r <= 1.15 for r in first)
+        falls5 = ratio[0.8] <= 0.9  # a clear fall: the paper's curve ends well below 1
+        findings.append(
+            f"**Fig. 5 (ratio about 1 up to S_t = 40 %, falling after): "
+            f"{'agrees' if flat and falls5 else 'partly agrees' if flat or falls5 else 'does not agree'}.** "
+            f"Up to 40 %: {min(first):.2f}-{max(first):.2f} ({'within' if flat else 'outside'} 0.85-1.15); "
+            f"at 80 %: {ratio[0.8]:.2f} ({'a clear fall' if falls5 else 'no clear fall: not <= 0.90'})."
+        )
         md += [
             "![Fig. 5](figures/fig5_ratio.png)",
             "",
@@ -256,6 +272,18 @@ def build_report(run_dir: Path, dest: Path) -> str:
             f"({'the same' if order == paper_order else 'different'}).",
             "",
         ]
+        if "lcrs" in t4:
+            gains = ", ".join(
+                f"{v} / LCRS {t4[v][0] / base:.2f} (paper {PAPER_TABLE4[v] / PAPER_TABLE4['lcrs']:.2f})"
+                for v in t4
+                if v != "lcrs"
+            )
+            agree4 = "agrees" if order == paper_order else "does not agree in full"
+            best4 = "LCRS" if order[0] == "lcrs" else order[0]
+            findings.append(
+                f"**Table IV (LCRS < sarsa_s < sarsa_m < sarsa): {agree4}.** Ours: {' < '.join(order)}; {gains}. "
+                f"{best4} is the best of the four."
+            )
 
     # Experiment 3: Fig. 9.
     md += ["## Experiment 3: LCRS against Heuristics, with RandomBounce, DQN and PPO", ""]
@@ -319,6 +347,26 @@ def build_report(run_dir: Path, dest: Path) -> str:
                 else ""
             ),
         ]
+        ratio9 = res["lcrs"][2] / res["heuristic"][2]
+        findings.append(
+            f"**Fig. 9 (LCRS needs fewer steps than Heuristics, ratio 0.81): "
+            f"{'agrees' if ratio9 < 1 else 'does not agree'}, but not as a like-for-like comparison.** The paper's "
+            f"rule as we implement it completes {res['heuristic'][4]:.0%} of its episodes, so the ratio "
+            f"{ratio9:.2f} measures the truncation limit, not a heuristic's speed."
+            + (
+                f" Against RandomBounce, a heuristic that does complete ({res['random_bounce'][4]:.0%} of "
+                f"episodes), LCRS / RandomBounce = {res['lcrs'][2] / res['random_bounce'][2]:.2f}."
+                if "random_bounce" in res
+                else ""
+            )
+        )
+    for d in DEEP:
+        if d in res and "lcrs" in res:
+            findings.append(
+                f"{d.upper()} on LCRS's step budget: {res[d][2]:.0f} steps per episode over its training episodes "
+                f"against LCRS's {res['lcrs'][2]:.0f} (ratio {res[d][2] / res['lcrs'][2]:.2f}); the paper has no "
+                "deep-RL baseline."
+            )
     md.append("")
 
     # Fig. 6.
@@ -332,6 +380,13 @@ def build_report(run_dir: Path, dest: Path) -> str:
             "field (white), unreachable (beige), obstacles (grey).",
             "",
             "![Fig. 6](figures/fig6_field.png)",
+            "",
+        ]
+    if findings:
+        md += [
+            "## Discussion: where we agree with the paper and where we do not",
+            "",
+            *[f"- {f}" for f in findings],
             "",
         ]
     if missing:

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from lcrs_agent.agent import LCRSAgent
-from lcrs_agent.checkpoint import CheckpointError, write_text
+from lcrs_agent.checkpoint import CheckpointError, write_json, write_text
 from lcrs_agent.train import CSV_COLUMNS, EpisodeRecord, train
 from lcrs_agent.variants import VARIANTS, make_variant, make_variant_env
 
@@ -132,8 +132,6 @@ def cmd_train(args: argparse.Namespace) -> int:
             save()
 
     def save() -> None:
-        from lcrs_agent.checkpoint import write_json
-
         write_json(ckpt, snapshot)
         write_rows(csv_path, rows)
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
+import numpy as np
 
 # Coverage levels whose first-reaching step is recorded (Fig. 5 uses 5 %, 10 %, ..., 80 %).
 COVERAGE_MARKS: tuple[float, ...] = tuple(round(0.05 * k, 2) for k in range(1, 21))
@@ -129,6 +130,4 @@ class TrackEpisodes(gym.Wrapper):
 
 def episode_seed(seed: int, episode: int) -> int:
     """The reset seed of episode ``episode`` of a run seeded ``seed``: independent of how the run was split."""
-    import numpy as np
-
     return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
