@@ -382,6 +382,30 @@ def build_report(run_dir: Path, dest: Path) -> str:
             "![Fig. 6](figures/fig6_field.png)",
             "",
         ]
+    # Episodes cut by the time limit, over every run of the plan (shared runs counted once).
+    cut: dict[str, list[int]] = {}
+    seen_keys: set[str] = set()
+    for label, spec in runs["paper"] + runs["deep"]:
+        rec = load_result(run_dir / "runs", spec.key)
+        if rec is None or spec.key in seen_keys:
+            continue
+        seen_keys.add(spec.key)
+        name = f"lcrs {label.split()[1]}" if label.startswith("exp1") else spec.agent
+        acc = cut.setdefault(name, [0, 0, 0])
+        acc[0] += len(rec.episodes)
+        acc[1] += sum(not e["terminated"] for e in rec.episodes)
+        acc[2] += 1
+    md += [
+        "## Episodes cut by the time limit",
+        "",
+        f"Each episode is cut at {plan.env_kwargs.get('max_episode_steps', 'the default')} steps; a cut episode "
+        "counts with that many steps in every mean above.",
+        "",
+        "| runs | count | episodes | cut | share |",
+        "| --- | ---: | ---: | ---: | ---: |",
+        *[f"| {k} | {r} | {n} | {c} | {c / n:.2%} |" for k, (n, c, r) in cut.items() if n],
+        "",
+    ]
     if findings:
         md += [
             "## Discussion: where we agree with the paper and where we do not",

@@ -18,18 +18,24 @@ import numpy as np
 import sweep_env  # noqa: F401  (registers SweepField-v0)
 
 
-def steps_per_second(env: gym.Env, n_steps: int, seed: int = 0) -> float:
-    """Uniform-random actions with resets; best of three runs of ``n_steps``."""
+def one_run(env: gym.Env, n_steps: int, seed: int) -> float:
+    """Steps/s of ``n_steps`` uniform-random actions, resetting at each episode's end."""
     actions = np.random.default_rng(seed).integers(0, env.action_space.n, size=n_steps).tolist()
-    best = 0.0
-    for rep in range(3):
-        env.reset(seed=seed + rep)
-        t0 = time.perf_counter()
-        for a in actions:
-            _, _, term, trunc, _ = env.step(a)
-            if term or trunc:
-                env.reset()
-        best = max(best, n_steps / (time.perf_counter() - t0))
+    env.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return n_steps / (time.perf_counter() - t0)
+
+
+def best_interleaved(envs: list[gym.Env], n_steps: int, rounds: int = 3) -> list[float]:
+    """Best of ``rounds`` runs per env, the envs taking turns so all see the same machine state."""
+    best = [0.0] * len(envs)
+    for rep in range(rounds):
+        for i, env in enumerate(envs):
+            best[i] = max(best[i], one_run(env, n_steps, seed=rep))
     return best
 
 
@@ -59,13 +65,17 @@ def main() -> None:
     print(
         f"python {platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}, {platform.machine()}"
     )
-    sweep = steps_per_second(gym.make("SweepField-v0"), n)
-    cart = steps_per_second(gym.make("CartPole-v1"), n)
+    sweep, cart = best_interleaved([gym.make("SweepField-v0"), gym.make("CartPole-v1")], n)
     print(f"SweepField-v0 (default, new layout each reset): {sweep:10.0f} steps/s")
     print(f"CartPole-v1:                                    {cart:10.0f} steps/s")
     print(f"ratio SweepField / CartPole:                    {sweep / cart:10.2f}   (target >= 0.5)")
-    small = steps_per_second(gym.make("SweepField-v0", field_size=200, layout_seed=0), n)
-    large = steps_per_second(gym.make("SweepField-v0", field_size=800, layout_seed=0), n)
+    small, large = best_interleaved(
+        [
+            gym.make("SweepField-v0", field_size=200, layout_seed=0),
+            gym.make("SweepField-v0", field_size=800, layout_seed=0),
+        ],
+        n,
+    )
     print(f"field_size 200: {small:10.0f} steps/s;  field_size 800: {large:10.0f} steps/s")
     print(f"ratio 800 / 200:                                {large / small:10.2f}   (target >= 0.8)")
     print(f"reset, new layout each time (layout_seed=None): {reset_ms(gym.make('SweepField-v0'), 30):8.1f} ms")

@@ -31,6 +31,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--steps", type=int, default=300_000, help="steps per speed measurement")
     p.add_argument("--long-steps", type=int, default=2_000_000, help="length of the growth run (0: skip)")
+    p.add_argument("--cap", type=int, default=None, help="LCRSConfig.max_macros_per_state for the growth run")
     args = p.parse_args()
 
     env, agent = make_variant("lcrs", seed=0, layout_seed=0)
@@ -46,8 +47,11 @@ def main() -> None:
     print(f"ratio LCRS / random:  {best_l / best_r:10.2f}   (target >= 0.5)")
 
     if args.long_steps:
-        env, agent = make_variant("lcrs", seed=1, layout_seed=0)
-        print(f"\ngrowth over {args.long_steps:,} LCRS training steps (layout seed 0, seed 1):")
+        env, agent = make_variant("lcrs", seed=1, layout_seed=0, agent_config={"max_macros_per_state": args.cap})
+        print(
+            f"\ngrowth over {args.long_steps:,} LCRS training steps (layout seed 0, seed 1, "
+            f"max_macros_per_state={args.cap}):"
+        )
         print(f"{'steps':>10s} {'episodes':>9s} {'macros':>7s} {'longest':>8s} {'peak RSS MB':>12s} {'steps/ep':>9s}")
         next_mark, marks = 0, args.long_steps // 10
         recent: list[int] = []

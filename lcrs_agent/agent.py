@@ -36,7 +36,8 @@ class LCRSAgent:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
         self.config = config if config is not None else LCRSConfig()
         self.n_states, self.n_actions = n_states, n_actions
-        self.macros = MacroSet(n_states, n_actions, self.config.max_length, self.config.initial_q)  # Step 0
+        cfg = self.config
+        self.macros = MacroSet(n_states, n_actions, cfg.max_length, cfg.initial_q, cfg.max_macros_per_state)  # Step 0
         self.rng = random.Random(seed)
         self.history: deque[Experience] = deque(maxlen=self.config.history_size)  # H_u, eq. (10)
         self.u = 0  # macro time steps so far

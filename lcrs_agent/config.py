@@ -35,6 +35,9 @@ class LCRSConfig:
     """Step 3 bound: a rule applied this many extra times with no change of state ends its macro."""
     initial_q: float = 0.0
     """Q of the Step 0 macros."""
+    max_macros_per_state: int | None = None
+    """Cap on |M(s)|: a new m3 for a full M(s) is not kept (combinations still are). None: no cap,
+    as in the paper, where the macro count keeps growing (benchmarks/train_speed.py)."""
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -49,6 +52,9 @@ class LCRSConfig:
             raise ValueError(f"macros must be True or False, got {self.macros!r}")
         set_(self, "max_repeats", check_int("max_repeats", self.max_repeats, 0, 1_000_000))
         set_(self, "initial_q", check_real("initial_q", self.initial_q, -1e6, 1e6))
+        if self.max_macros_per_state is not None:
+            cap = check_int("max_macros_per_state", self.max_macros_per_state, 1, 1_000_000)
+            set_(self, "max_macros_per_state", cap)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -65,10 +65,13 @@ class MacroSet:
     would be longer than ``max_length`` (L_max), or cyclic, is not kept.
     """
 
-    def __init__(self, n_states: int, n_actions: int, max_length: int, initial_q: float = 0.0) -> None:
+    def __init__(
+        self, n_states: int, n_actions: int, max_length: int, initial_q: float = 0.0, max_per_state: int | None = None
+    ) -> None:
         self.n_states = n_states
         self.n_actions = n_actions
         self.max_length = max_length
+        self.max_per_state = max_per_state
         self.macros: list[Macro] = []
         self.by_state: list[list[Macro]] = [[] for _ in range(n_states)]
         for s in range(n_states):
@@ -147,6 +150,8 @@ class MacroSet:
             return "rejected: already a child"
         if m2.length + 1 > self.max_length:
             return "rejected: longer than L_max"
+        if self.max_per_state is not None and len(self.by_state[m1.state]) >= self.max_per_state:
+            return "rejected: M(s1) is full"
         for m in self.by_state[m1.state]:
             if m.action == m1.action and len(m.children) == 1 and m.children.get(s2) is m2:
                 return "rejected: duplicate"

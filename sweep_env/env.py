@@ -167,8 +167,8 @@ class SweepFieldEnv(gym.Env):
         self._reach = lay.reach.ravel()
         lo = int(lay.footprint.min())
         self._footprint = (lay.footprint - lo, lo)
-        self._dist_rows = list(lay.distances)
-        self._reading_rows = list(lay.readings)
+        self._dist_flat = lay.distances.ravel()
+        self._reading_flat = lay.readings.ravel()
         self._working_area = lay.working_area
         self._target = goal_cells(self.config.coverage_goal, lay.working_area)
 
@@ -225,16 +225,17 @@ class SweepFieldEnv(gym.Env):
     def _observe(self, gain: int, collided: bool) -> tuple[int, dict[str, Any]]:
         cfg = self.config
         h, cell = self.heading, self._cell
-        dirs = (h, (h + 2) % 8, (h - 2) % 8)  # front, left (+90), right (-90)
-        rows = self._dist_rows
-        d = [rows[k].item(cell) for k in dirs]
+        base = 8 * cell
+        dirs = (base + h, base + (h + 2) % 8, base + (h - 2) % 8)  # front, left (+90), right (-90)
+        flat = self._dist_flat
+        d = [flat.item(i) for i in dirs]
         if cfg.sensor_noise:
             noise = self.np_random.normal(0.0, cfg.sensor_noise, size=3)
             d = [d[i] + float(noise[i]) for i in range(3)]
             rd = [sensors.reading(x, cfg.close_range, cfg.far_range) for x in d]
         else:
-            rows = self._reading_rows
-            rd = [rows[k].item(cell) for k in dirs]
+            flat = self._reading_flat
+            rd = [flat.item(i) for i in dirs]
         fs = self.front_swept()
         alpha = 1 if fs >= cfg.theta else 0
         if cfg.swept_flip_prob and self.np_random.random() < cfg.swept_flip_prob:

@@ -140,7 +140,8 @@ class Layout:
         # cell i before it touches an obstacle, i.e. the distance from the robot's edge to the
         # nearest obstacle in the band the robot's body sweeps. A ray along the centre line
         # alone would miss obstacles the body hits, and leave a blocked robot reading "none".
-        self.distances = geometry.ray_distances(geometry.ray_steps(~cfree)).reshape(8, -1)
+        # Cell-major, shape (cells, 8): a step reads its three sensors from one cache line.
+        self.distances = np.ascontiguousarray(geometry.ray_distances(geometry.ray_steps(~cfree)).reshape(8, -1).T)
         self.readings = ((self.distances < cfg.far_range).astype(np.int8) + (self.distances < cfg.close_range)).astype(
             np.int8
         )

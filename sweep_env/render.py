@@ -58,10 +58,10 @@ def draw_frame(env: SweepFieldEnv) -> np.ndarray:
     for k in (h, (h + 2) % 8, (h - 2) % 8):
         dx, dy = geometry.HEADING_DIRS[k]
         scale = geometry.SQRT2 if dx and dy else 1.0
-        steps = round(float(lay.distances[k, env._cell]) / scale + 0.5) + round(r / scale)  # to the edge
+        steps = round(float(lay.distances[env._cell, k]) / scale + 0.5) + round(r / scale)  # to the edge
         reach = min(steps, int((cfg.far_range + r) / scale) + 1)
         t = np.arange(reach)
-        img[row + dy * t - off, col + dx * t - off] = RAY_COLORS[int(lay.readings[k, env._cell])]
+        img[row + dy * t - off, col + dx * t - off] = RAY_COLORS[int(lay.readings[env._cell, k])]
     ys, xs = np.divmod(lay.footprint + env._cell, lay.stride)
     img[ys - off, xs - off] = COLORS["robot"]
     dx, dy = geometry.HEADING_DIRS[h]

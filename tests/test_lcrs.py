@@ -170,6 +170,18 @@ def test_lmax_and_cycles_are_rejected():
     assert (b.length, c.length, d.length) == (3, 2, 1)
 
 
+def test_max_macros_per_state_caps_additions_not_combinations():
+    ms = MacroSet(3, 3, max_length=8, max_per_state=4)
+    m1 = ms.primitive(0, 0)
+    assert ms.combine_or_add(m1, ms.primitive(1, 0), 0.0) == "combined"
+    assert ms.combine_or_add(m1, ms.primitive(1, 1), 5.0) == "added"  # |M(0)| = 4 now
+    assert ms.combine_or_add(m1, ms.primitive(1, 2), 5.0) == "rejected: M(s1) is full"
+    assert ms.combine_or_add(ms.primitive(0, 1), ms.primitive(2, 0), 0.0) == "combined"
+    assert len(ms.candidates(0)) == 4
+    with pytest.raises(ValueError, match="max_macros_per_state"):
+        LCRSConfig(max_macros_per_state=0)
+
+
 def test_softmax_probabilities_eq8_and_stability():
     agent = LCRSAgent(1, 3, LCRSConfig(tau=0.5), seed=0)
     for m, q in zip(agent.macros.candidates(0), (0.0, 1.0, 2.0), strict=True):
