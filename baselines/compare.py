@@ -125,7 +125,18 @@ def summary_markdown(summaries: list[AgentSummary], header: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_curves(records: list[TrialRecord], path: Path, title: str) -> None:
+def save_figure(fig: Any, path: Path, dpi: int = 120) -> None:
+    """Write a matplotlib figure as PNG atomically, and close it."""
+    import matplotlib.pyplot as plt
+
+    tmp = path.with_name(".tmp-" + path.name)
+    fig.savefig(tmp, dpi=dpi, format="png")
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def plot_step_curves(groups: dict[str, list[TrialRecord]], path: Path, title: str, xlabel: str) -> None:
+    """Steps per episode, one line per group (mean over its runs, band min..max), and the lower bound."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -133,31 +144,24 @@ def plot_curves(records: list[TrialRecord], path: Path, title: str) -> None:
     import numpy as np
 
     fig, ax = plt.subplots(figsize=(9, 5))
-    agents = list(dict.fromkeys(r.agent for r in records))
-    for agent in agents:
-        runs = [[e["steps"] for e in r.episodes] for r in records if r.agent == agent]
-        n = min(len(x) for x in runs)
+    for name, recs in groups.items():
+        n = min((len(r.episodes) for r in recs), default=0)
         if n == 0:
             continue
-        arr = np.array([x[:n] for x in runs], dtype=float)
-        mean = arr.mean(axis=0)
-        (line,) = ax.plot(np.arange(n), mean, lw=1.5, label=agent, marker="o" if n < 5 else None)
-        if len(runs) > 1:
+        arr = np.array([[e["steps"] for e in r.episodes[:n]] for r in recs], dtype=float)
+        (line,) = ax.plot(np.arange(n), arr.mean(axis=0), lw=1.3, label=name, marker="o" if n < 5 else None)
+        if len(recs) > 1:
             ax.fill_between(np.arange(n), arr.min(axis=0), arr.max(axis=0), color=line.get_color(), alpha=0.15)
-    lower = np.mean([r.lower_bound_steps for r in records])
-    ax.axhline(lower, color="k", ls="--", lw=1, label="zero-overlap lower bound")
+    lower = [r.lower_bound_steps for recs in groups.values() for r in recs if r.lower_bound_steps]
+    if lower:
+        ax.axhline(float(np.mean(lower)), color="k", ls="--", lw=1, label="zero-overlap lower bound")
     ax.set_yscale("log")
-    ax.set_xlabel("episode (SB3: episodes completed during training)")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("steps to task completion")
     ax.set_title(title)
     ax.legend(fontsize=8, ncol=2)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, dpi=120, format="png")
-    plt.close(fig)
-    tmp = path.with_name(".tmp-" + path.name)
-    tmp.write_bytes(buf.getvalue())
-    tmp.replace(path)
+    save_figure(fig, path)
 
 
 def write_outputs(records: list[TrialRecord], out: Path, header: str) -> list[AgentSummary]:
@@ -169,7 +173,15 @@ def write_outputs(records: list[TrialRecord], out: Path, header: str) -> list[Ag
     write_text(out / "summary.csv", buf.getvalue())
     write_text(out / "summary.md", summary_markdown(summaries, header))
     write_json(out / "records.json", {"records": [r.to_dict() for r in records]})
-    plot_curves(records, out / "learning_curves.png", "Steps per episode: mean over trials, band = min..max")
+    groups: dict[str, list[TrialRecord]] = {}
+    for r in records:
+        groups.setdefault(r.agent, []).append(r)
+    plot_step_curves(
+        groups,
+        out / "learning_curves.png",
+        "Steps per episode: mean over trials, band = min..max",
+        "episode (SB3: episodes completed during training)",
+    )
     return summaries
 
 

@@ -98,11 +98,6 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
 
 
 # ---------------------------------------------------------------- analysis
-def window_mean(rec: TrialRecord, lo: int, hi: int) -> float:
-    """Mean steps over episodes lo..hi-1 of one run."""
-    return float(np.mean([e["steps"] for e in rec.episodes[lo:hi]]))
-
-
 def steps_to_marks(rec: TrialRecord, lo: int, hi: int, marks: tuple[float, ...] = FIG5_MARKS) -> dict[float, float]:
     """Mean over episodes lo..hi-1 of the first step at which S_t reached each mark (episodes that did)."""
     out = {}

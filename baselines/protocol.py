@@ -173,6 +173,11 @@ class AgentSummary:
     ratio_lower_bound: float = float("nan")
 
 
+def window_mean(rec: TrialRecord, lo: int, hi: int) -> float:
+    """Mean steps over episodes lo..hi-1 of one run."""
+    return float(np.mean([e["steps"] for e in rec.episodes[lo:hi]]))
+
+
 def summarize(records: list[TrialRecord], last: int = 100, reference: str = "heuristic") -> list[AgentSummary]:
     """Per-agent summaries, in the order agents first appear in ``records``."""
     by_agent: dict[str, list[TrialRecord]] = {}
@@ -180,8 +185,8 @@ def summarize(records: list[TrialRecord], last: int = 100, reference: str = "heu
         by_agent.setdefault(r.agent, []).append(r)
     out = []
     for name, recs in by_agent.items():
-        per_last = [float(np.mean([e["steps"] for e in r.episodes[-last:]])) for r in recs]
-        per_all = [float(np.mean([e["steps"] for e in r.episodes])) for r in recs]
+        per_last = [window_mean(r, max(0, len(r.episodes) - last), len(r.episodes)) for r in recs]
+        per_all = [window_mean(r, 0, len(r.episodes)) for r in recs]
         done = [e["terminated"] for r in recs for e in r.episodes]
         evals = [e["steps"] for r in recs for e in r.eval_episodes]
         lower = float(np.mean([r.lower_bound_steps for r in recs]))

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from baselines.compare import plot_step_curves, save_figure
 from baselines.experiments import (
     DEEP,
     FIG5_MARKS,
@@ -38,10 +39,9 @@ from baselines.experiments import (
     lcrs_spec,
     plan_runs,
     spearman,
-    window_mean,
 )
 from baselines.jobs import Executor, execute, load_result
-from baselines.protocol import TrialRecord
+from baselines.protocol import TrialRecord, window_mean
 from lcrs_agent.checkpoint import write_json, write_text
 
 
@@ -105,15 +105,6 @@ def reproduce(
 def _records(run_dir: Path, specs: list) -> tuple[list[TrialRecord], int]:
     recs = [load_result(run_dir / "runs", s.key) for s in specs]
     return [r for r in recs if r is not None], sum(r is None for r in recs)
-
-
-def _savefig(fig: Any, path: Path) -> None:
-    import matplotlib.pyplot as plt
-
-    tmp = path.with_name(".tmp-" + path.name)
-    fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    os.replace(tmp, path)
 
 
 def build_report(run_dir: Path, dest: Path) -> str:
@@ -188,7 +179,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
         ax.set_ylabel(f"mean steps, episodes {lo}-{hi - 1}")
         ax.set_title("Fig. 4: steps against theta (LCRS; bars: std over trials)")
         fig.tight_layout()
-        _savefig(fig, figs / "fig4_theta.png")
+        save_figure(fig, figs / "fig4_theta.png")
         best = min(theta_rows, key=lambda r: r[1])
         rho_val = spearman(th, mean) if len(th) > 2 else float("nan")
         rho = f"{rho_val:+.2f}" if len(th) > 2 else "n/a (fewer than 3 values)"
@@ -221,7 +212,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
         ax.set_ylabel("steps(theta=100%) / steps(theta=50%)")
         ax.set_title("Fig. 5: ratio of mean steps to reach each S_t")
         fig.tight_layout()
-        _savefig(fig, figs / "fig5_ratio.png")
+        save_figure(fig, figs / "fig5_ratio.png")
         first = [ratio[m] for m in FIG5_MARKS if m <= 0.4]
         flat = all(0.85 <= r <= 1.15 for r in first)
         falls5 = ratio[0.8] <= 0.9  # a clear fall: the paper's curve ends well below 1
@@ -298,30 +289,20 @@ def build_report(run_dir: Path, dest: Path) -> str:
             else:
                 curves.setdefault(name, []).append(rec)
     rows = []
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    lower = []
+    lower = [r.lower_bound_steps for recs in curves.values() for r in recs if r.lower_bound_steps]
     for name, recs in curves.items():
         if not recs:
             continue
-        lower += [r.lower_bound_steps for r in recs if r.lower_bound_steps]
-        n = min(len(r.episodes) for r in recs)
-        arr = np.array([[e["steps"] for e in r.episodes[:n]] for r in recs], dtype=float)
-        if n:
-            (line,) = ax.plot(np.arange(n), arr.mean(axis=0), lw=1.2, label=name, marker="o" if n < 5 else None)
-            ax.fill_between(np.arange(n), arr.min(axis=0), arr.max(axis=0), color=line.get_color(), alpha=0.12)
         all_steps = [e["steps"] for r in recs for e in r.episodes]
         done = np.mean([e["terminated"] for r in recs for e in r.episodes])
         per = [np.mean([e["steps"] for e in r.episodes]) for r in recs]
         rows.append((name, len(recs), float(np.mean(per)), float(np.std(per)), float(done), len(all_steps)))
-    if lower:
-        ax.axhline(float(np.mean(lower)), color="k", ls="--", lw=1, label="zero-overlap lower bound")
-    ax.set_yscale("log")
-    ax.set_xlabel("episode (DQN/PPO: episodes completed while training)")
-    ax.set_ylabel("steps")
-    ax.set_title("Fig. 9: steps per episode (mean over trials; band: min..max)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    _savefig(fig, figs / "fig9_steps.png")
+    plot_step_curves(
+        curves,
+        figs / "fig9_steps.png",
+        "Fig. 9: steps per episode (mean over trials; band: min..max)",
+        "episode (DQN/PPO: episodes completed while training)",
+    )
     md += [
         "![Fig. 9](figures/fig9_steps.png)",
         "",

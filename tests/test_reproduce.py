@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from baselines import jobs
-from baselines.experiments import FIG5_MARKS, Plan, fig5_ratio, plan_runs, spearman, steps_to_marks, window_mean
+from baselines.experiments import FIG5_MARKS, Plan, fig5_ratio, plan_runs, spearman, steps_to_marks
 from baselines.jobs import Executor, RunSpec, execute
-from baselines.protocol import TrialRecord
+from baselines.protocol import TrialRecord, window_mean
 from baselines.report import build_report, reproduce
 
 TINY_ENV = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25), "max_episode_steps": 3000}
