@@ -387,6 +387,27 @@ def build_report(run_dir: Path, dest: Path) -> str:
         *[f"| {k} | {r} | {n} | {c} | {c / n:.2%} |" for k, (n, c, r) in cut.items() if n],
         "",
     ]
+    if theta_rows and theta_rows[0][0] == 0.0 and "sarsa_m" in t4:
+        same = theta_rows[0][1] == t4["sarsa_m"][0] and theta_rows[0][2] == t4["sarsa_m"][1]
+        findings.append(
+            f"Consistency check: at theta = 0 alpha is always 1, so LCRS distinguishes the same 27 sensor states "
+            f"as sarsa_m; with the same seeds the two give {'identical' if same else 'different'} results "
+            f"({theta_rows[0][1]:.0f} +- {theta_rows[0][2]:.0f} and {t4['sarsa_m'][0]:.0f} +- {t4['sarsa_m'][1]:.0f})."
+        )
+    if len(theta_rows) >= 8:  # which theta settings are noisy, and why
+        noisy = sorted(theta_rows, key=lambda r: -r[2])[:4]
+        rest = [r for r in theta_rows if r not in noisy]
+
+        def share(t: float) -> float:
+            n, c, _ = cut.get(f"lcrs theta={t:.2f}", [1, 0, 0])
+            return c / n
+
+        findings.append(
+            "The theta settings with the largest spread over trials ("
+            + ", ".join(f"{r[0]:.0%}: std {r[2]:.0f}, {share(r[0]):.2%} of episodes cut" for r in noisy)
+            + f") are those where a trial sometimes got stuck until the time limit; elsewhere at most "
+            f"{max(share(r[0]) for r in rest):.2%} of episodes were cut."
+        )
     if findings:
         md += [
             "## Discussion: where we agree with the paper and where we do not",
