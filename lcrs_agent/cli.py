@@ -132,8 +132,9 @@ def cmd_train(args: argparse.Namespace) -> int:
             save()
 
     def save() -> None:
+        # Only the rows the snapshot covers: a Ctrl-C between the two lines above must not add one.
         write_json(ckpt, snapshot)
-        write_rows(csv_path, rows)
+        write_rows(csv_path, rows[: snapshot["episodes"]])
 
     print(f"training {args.variant} from episode {agent.episodes} to {args.episodes} into {out}", flush=True)
     try:
