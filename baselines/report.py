@@ -10,13 +10,15 @@ alone: every number in it comes from a run.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import platform
 import shutil
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +42,7 @@ from baselines.experiments import (
     plan_runs,
     spearman,
 )
-from baselines.jobs import Executor, execute, load_result
+from baselines.jobs import Executor, execute, load_result, result_path
 from baselines.protocol import TrialRecord, window_mean
 from lcrs_agent.checkpoint import write_json, write_text
 
@@ -82,7 +84,7 @@ def reproduce(
     runs = plan_runs(plan)
     for stage in stages:
         specs = list({s.key: s for _, s in runs[stage]}.values())
-        before = sum(load_result(out / "runs", s.key) is not None for s in specs)
+        before = sum(result_path(out / "runs", s.key).exists() for s in specs)
         t0 = time.perf_counter()
         execute(specs, out / "runs", executor, progress=progress)
         wall = time.perf_counter() - t0
@@ -102,8 +104,8 @@ def reproduce(
 
 
 # ------------------------------------------------------------------ report
-def _records(run_dir: Path, specs: list) -> tuple[list[TrialRecord], int]:
-    recs = [load_result(run_dir / "runs", s.key) for s in specs]
+def _records(load: Callable[[str], TrialRecord | None], specs: list) -> tuple[list[TrialRecord], int]:
+    recs = [load(s.key) for s in specs]
     return [r for r in recs if r is not None], sum(r is None for r in recs)
 
 
@@ -115,6 +117,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
     import matplotlib.pyplot as plt
 
     plan = Plan.from_dict(json.loads((run_dir / "plan.json").read_text()))
+    load = functools.cache(partial(load_result, run_dir / "runs"))  # sections share runs: read each file once
     timing = json.loads((run_dir / "timing.json").read_text()) if (run_dir / "timing.json").exists() else []
     figs = dest / "figures"
     figs.mkdir(parents=True, exist_ok=True)
@@ -163,7 +166,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
     theta_rows = []
     by_theta: dict[float, list[TrialRecord]] = {}
     for theta in plan.thetas:
-        recs, miss = _records(run_dir, [lcrs_spec(plan, theta, t) for t in range(plan.trials)])
+        recs, miss = _records(load, [lcrs_spec(plan, theta, t) for t in range(plan.trials)])
         missing += miss
         if recs:
             by_theta[theta] = recs
@@ -238,7 +241,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
     md += ["## Experiment 2: Table IV (theta = 100 %)", ""]
     t4 = {}
     for v in VARIANTS:
-        recs, miss = _records(run_dir, [lcrs_spec(plan, 1.0, t, v) for t in range(plan.trials)])
+        recs, miss = _records(load, [lcrs_spec(plan, 1.0, t, v) for t in range(plan.trials)])
         missing += miss
         if recs:
             per = [window_mean(r, lo, hi) for r in recs]
@@ -283,7 +286,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
     for label, spec in runs["paper"] + runs["deep"]:
         name = label.split()[1]
         if name in HEURISTICS + DEEP:
-            rec = load_result(run_dir / "runs", spec.key)
+            rec = load(spec.key)
             if rec is None:
                 missing += 1
             else:
@@ -367,7 +370,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
     cut: dict[str, list[int]] = {}
     seen_keys: set[str] = set()
     for label, spec in runs["paper"] + runs["deep"]:
-        rec = load_result(run_dir / "runs", spec.key)
+        rec = load(spec.key)
         if rec is None or spec.key in seen_keys:
             continue
         seen_keys.add(spec.key)

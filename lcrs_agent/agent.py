@@ -63,9 +63,7 @@ class LCRSAgent:
         cands = self.macros.by_state[state]
         if len(cands) == 1:
             return cands[0]
-        tau = self.config.tau
-        qmax = max(m.q for m in cands)
-        weights = [math.exp((m.q - qmax) / tau) for m in cands]
+        weights = self._weights(cands)
         x = self.rng.random() * sum(weights)
         for m, w in zip(cands, weights, strict=True):
             x -= w
@@ -76,10 +74,15 @@ class LCRSAgent:
     def probabilities(self, state: int) -> list[tuple[Macro, float]]:
         """P(m | state) of eq. (8) for every candidate."""
         cands = self.macros.by_state[state]
-        qmax = max(m.q for m in cands)
-        w = [math.exp((m.q - qmax) / self.config.tau) for m in cands]
+        w = self._weights(cands)
         z = sum(w)
         return [(m, x / z) for m, x in zip(cands, w, strict=True)]
+
+    def _weights(self, cands: list[Macro]) -> list[float]:
+        """Unnormalised eq. (8): exp((Q(m) - max Q) / tau)."""
+        tau = self.config.tau
+        qmax = max(m.q for m in cands)
+        return [math.exp((m.q - qmax) / tau) for m in cands]
 
     # ---------------------------------------------------------- application
     def begin_episode(self, obs: int | None = None) -> None:

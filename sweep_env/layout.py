@@ -136,11 +136,12 @@ class Layout:
         self.working_area = int(np.count_nonzero(self.working))
         self.footprint = geometry.flat_offsets(geometry.disk_offsets(r), self.stride)
 
-        # Sensor tables, flat: dist[h, i] = how far the footprint can travel along heading h from
+        # Sensor tables: distances[i, h] = how far the footprint can travel along heading h from
         # cell i before it touches an obstacle, i.e. the distance from the robot's edge to the
         # nearest obstacle in the band the robot's body sweeps. A ray along the centre line
         # alone would miss obstacles the body hits, and leave a blocked robot reading "none".
         # Cell-major, shape (cells, 8): a step reads its three sensors from one cache line.
+        # readings[i, h]: 0 none, 1 far, 2 close.
         self.distances = np.ascontiguousarray(geometry.ray_distances(geometry.ray_steps(~cfree)).reshape(8, -1).T)
         self.readings = ((self.distances < cfg.far_range).astype(np.int8) + (self.distances < cfg.close_range)).astype(
             np.int8
