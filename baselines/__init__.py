@@ -1,4 +1,7 @@
-"""Baselines for SweepField-v0: fixed heuristic policies (Stable-Baselines3 agents: see the baselines issue)."""
+"""Baseline agents for SweepField-v0: fixed heuristic policies and Stable-Baselines3 DQN/PPO (:mod:`baselines.sb3`).
+
+The experiment machinery that runs them beside LCRS lives in :mod:`baselines.experiments`.
+"""
 
 from baselines.policies import Heuristic, RandomBounce, RandomPolicy
 

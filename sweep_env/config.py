@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from sweep_env.maps import parse_layout
+
 DEFAULT_FIELD_SIZE = 400
 
 
@@ -84,8 +86,6 @@ class SweepConfig:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         if self.layout is not None:
-            from sweep_env.layout import parse_layout  # avoid an import cycle
-
             cell = check_int("layout_cell_size", self.layout_cell_size, 1, 100)
             grid = parse_layout(self.layout, cell)
             h, w = grid.shape

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from baselines import Heuristic, RandomBounce, RandomPolicy
-from baselines.protocol import run_trial, summarize
-from baselines.registry import REGISTRY, entry
+from baselines.experiments.protocol import run_trial, summarize
+from baselines.experiments.registry import REGISTRY, entry
 from lcrs_agent import Policy, run_episode
 from sweep_env import FORWARD, ROTATE_LEFT, decode_obs
 
@@ -112,7 +112,8 @@ def test_trial_uses_layout_seed_i_and_agent_seed_i():
 
 
 def test_compare_end_to_end(tmp_path):
-    from baselines.compare import load_records, main
+    from baselines.compare import main
+    from baselines.experiments.compare import load_records
 
     out = tmp_path / "cmp"
     args = [

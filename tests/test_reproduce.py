@@ -11,11 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from baselines import jobs
-from baselines.experiments import FIG5_MARKS, Plan, fig5_ratio, plan_runs, spearman, steps_to_marks
-from baselines.jobs import Executor, RunSpec, execute
-from baselines.protocol import TrialRecord, window_mean
-from baselines.report import build_report, reproduce
+from baselines.experiments import jobs
+from baselines.experiments.jobs import Executor, RunSpec, execute
+from baselines.experiments.plan import FIG5_MARKS, Plan, fig5_ratio, plan_runs, spearman, steps_to_marks
+from baselines.experiments.protocol import TrialRecord, window_mean
+from baselines.experiments.report import build_report
+from baselines.experiments.reproduce import reproduce
 
 TINY_ENV = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25), "max_episode_steps": 3000}
 TINY = Plan(
@@ -123,7 +124,7 @@ def test_runner_on_local_ray(tmp_path):
 
 KILL_SCRIPT = """
 import sys
-from baselines.jobs import RunSpec, execute
+from baselines.experiments.jobs import RunSpec, execute
 env = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25), "max_episode_steps": 3000}
 specs = [RunSpec("random", t, 40, env) for t in range(200)]
 print("start", flush=True)

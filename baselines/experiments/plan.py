@@ -1,4 +1,4 @@
-"""The paper's three experiments (sections IV-V) as runs for :mod:`baselines.jobs`, and their analysis.
+"""The paper's three experiments (sections IV-V) as runs for :mod:`baselines.experiments.jobs`, and their analysis.
 
 Experiment 1: LCRS at theta = 0, 5, ..., 100 % (Fig. 4), and for theta = 100 %
 vs 50 % the ratio of the steps needed to reach each sweeping rate (Fig. 5).
@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from baselines.jobs import RunSpec
-from baselines.protocol import TrialRecord
+from baselines.experiments.jobs import RunSpec
+from baselines.experiments.protocol import TrialRecord
 
 # The paper's own numbers (NOTES.md).
 PAPER_TABLE4 = {"lcrs": 4490, "sarsa_s": 6000, "sarsa_m": 6360, "sarsa": 7320}

@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import sweep_env
-from baselines.registry import entry
+from baselines.experiments.registry import entry
 from lcrs_agent.runner import Policy, episode_seed, run_episode
 
 VIDEO_MAX_STEPS = 20_000  # a looping policy's video is cut here

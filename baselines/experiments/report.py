@@ -1,40 +1,28 @@
-"""``sweepfield``: run the paper's experiments (resumable, local processes or Ray) and rebuild the report.
+"""The reproduction report: REPRODUCTION.md and figures/ built from a reproduction's result files alone.
 
-    sweepfield reproduce [--quick] [--workers N] [--ray ADDR] --out DIR
-    sweepfield report DIR [--docs docs]
-
-The report (REPRODUCTION.md and figures/) is built from DIR's result files
-alone: every number in it comes from a run.
+Every number in it comes from a run; the discussion is generated from the data.
 """
 
 from __future__ import annotations
 
-import argparse
 import functools
 import json
-import os
-import platform
 import shutil
-import sys
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from functools import partial
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from baselines.compare import plot_step_curves, save_figure
-from baselines.experiments import (
+from baselines.experiments.jobs import load_result
+from baselines.experiments.plan import (
     DEEP,
     FIG5_MARKS,
-    FULL,
     HEURISTICS,
     PAPER_FIG4_MIN,
     PAPER_HEURISTICS,
     PAPER_LCRS_0_199,
     PAPER_TABLE4,
-    QUICK,
     VARIANTS,
     Plan,
     fig5_ratio,
@@ -42,68 +30,11 @@ from baselines.experiments import (
     plan_runs,
     spearman,
 )
-from baselines.jobs import Executor, execute, load_result, result_path
-from baselines.protocol import TrialRecord, window_mean
-from lcrs_agent.checkpoint import write_json, write_text
+from baselines.experiments.plots import plot_step_curves, save_figure
+from baselines.experiments.protocol import TrialRecord, window_mean
+from lcrs_agent.checkpoint import write_text
 
 
-def machine_info(workers: int, ray: str | None) -> dict[str, Any]:
-    import gymnasium
-
-    info = {
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "machine": platform.machine(),
-        "cpus": os.cpu_count(),
-        "numpy": np.__version__,
-        "gymnasium": gymnasium.__version__,
-        "workers": workers,
-        "ray": ray,
-    }
-    for mod in ("torch", "stable_baselines3", "ray"):
-        try:
-            info[mod] = __import__(mod).__version__
-        except ImportError:
-            info[mod] = None
-    return info
-
-
-def reproduce(
-    out: Path,
-    plan: Plan,
-    workers: int,
-    ray: str | None,
-    progress: bool = True,
-    stages: Sequence[str] = ("paper", "deep"),
-) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "plan.json", plan.to_dict())
-    timing_path = out / "timing.json"
-    timing = json.loads(timing_path.read_text()) if timing_path.exists() else []
-    executor = Executor(workers, ray)
-    runs = plan_runs(plan)
-    for stage in stages:
-        specs = list({s.key: s for _, s in runs[stage]}.values())
-        before = sum(result_path(out / "runs", s.key).exists() for s in specs)
-        t0 = time.perf_counter()
-        execute(specs, out / "runs", executor, progress=progress)
-        wall = time.perf_counter() - t0
-        timing.append(
-            {
-                "stage": stage,
-                "plan": plan.name,
-                "runs": len(specs),
-                "new_runs": len(specs) - before,
-                "wall_seconds": round(wall, 1),
-                "when": time.strftime("%Y-%m-%d %H:%M:%S"),
-                **machine_info(workers, ray),
-            }
-        )
-        write_json(timing_path, timing)
-        print(f"stage {stage}: {timing[-1]['new_runs']} runs done in {wall:.0f} s", flush=True)
-
-
-# ------------------------------------------------------------------ report
 def _records(load: Callable[[str], TrialRecord | None], specs: list) -> tuple[list[TrialRecord], int]:
     recs = [load(s.key) for s in specs]
     return [r for r in recs if r is not None], sum(r is None for r in recs)
@@ -423,49 +354,3 @@ def build_report(run_dir: Path, dest: Path) -> str:
     text = "\n".join(md)
     write_text(dest / "REPRODUCTION.md", text)
     return text
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        prog="sweepfield", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("reproduce", help="run experiments 1-3 (skips finished runs), then write the report")
-    r.add_argument("--quick", action="store_true", help="3 trials, theta in {0, 50, 100 %%}, 100 episodes")
-    r.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
-    r.add_argument("--ray", default=None, metavar="ADDR", help="run on Ray: 'auto', an address, or 'local'")
-    r.add_argument(
-        "--stage",
-        choices=("paper", "deep", "all"),
-        default="all",
-        help="paper: LCRS, variants, heuristics; deep: DQN and PPO",
-    )
-    r.add_argument("--no-progress", action="store_true")
-    r.add_argument("--out", required=True)
-    rep = sub.add_parser("report", help="rebuild REPRODUCTION.md and figures from a reproduction's files")
-    rep.add_argument("dir")
-    rep.add_argument("--docs", default=None, help="write there instead of DIR (e.g. docs)")
-    args = p.parse_args(argv)
-    try:
-        if args.command == "reproduce":
-            if args.workers < 1:
-                raise ValueError(f"--workers must be >= 1, got {args.workers}")
-            out = Path(args.out)
-            stages = ("paper", "deep") if args.stage == "all" else (args.stage,)
-            reproduce(out, QUICK if args.quick else FULL, args.workers, args.ray, not args.no_progress, stages)
-            build_report(out, out)
-            print(f"wrote {out / 'REPRODUCTION.md'} and {out / 'figures'}/")
-        else:
-            run_dir = Path(args.dir)
-            if not (run_dir / "plan.json").exists():
-                raise ValueError(f"{run_dir} holds no reproduction (no plan.json)")
-            dest = Path(args.docs) if args.docs else run_dir
-            build_report(run_dir, dest)
-            print(f"wrote {dest / 'REPRODUCTION.md'} and {dest / 'figures'}/")
-    except ValueError as err:
-        raise SystemExit(f"error: {err}") from None
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,4 +1,4 @@
-"""Every agent the comparison knows, by name: adding an agent is one entry here."""
+"""Every agent the experiments know, by name: adding an agent is one entry here."""
 
 from __future__ import annotations
 

@@ -21,8 +21,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from baselines.protocol import TrialRecord, run_trial
-from baselines.registry import entry
+from baselines.experiments.protocol import TrialRecord, run_trial
+from baselines.experiments.registry import entry
 from lcrs_agent.checkpoint import write_json
 
 RESULT_VERSION = 1  # bump when a code change alters what a run produces

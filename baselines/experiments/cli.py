@@ -1,0 +1,156 @@
+"""The command lines of the experiment machinery: ``sweepfield`` and ``python -m baselines.compare``.
+
+    sweepfield reproduce [--quick] [--workers N] [--ray ADDR] --out DIR
+    sweepfield report DIR [--docs docs]
+    python -m baselines.compare --agents lcrs,ppo,... --trials 3 --episodes 200 --out DIR
+
+The report (REPRODUCTION.md and figures/) is built from DIR's result files
+alone: every number in it comes from a run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shlex
+import shutil
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from baselines.experiments.compare import compare_specs, write_outputs
+from baselines.experiments.jobs import Executor, execute
+from baselines.experiments.plan import FULL, QUICK
+from baselines.experiments.registry import REGISTRY
+from baselines.experiments.report import build_report
+from baselines.experiments.reproduce import reproduce
+from lcrs_agent.cli import parse_kv
+
+COMPARE_DOC = """``python -m baselines.compare``: every agent under one protocol, a Table IV, learning curves, videos.
+
+    python -m baselines.compare --agents lcrs,sarsa_s,sarsa_m,sarsa,heuristic,random_bounce,random,dqn,ppo \\
+        --trials 3 --episodes 200 --out runs/compare
+
+Trial i of every agent runs on layout seed i with agent seed i. DQN and PPO
+train on the step budget the LCRS run of the same trial used (or --sb3-steps).
+Writes summary.csv, summary.md, learning_curves.png, final_field_<agent>.png,
+<agent>.mp4 and records.json (every episode of every run, the data behind the rest).
+Each run's result is kept in DIR/runs/: an interrupted comparison, rerun,
+does only the runs it had not finished.
+"""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="sweepfield", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("reproduce", help="run experiments 1-3 (skips finished runs), then write the report")
+    r.add_argument("--quick", action="store_true", help="3 trials, theta in {0, 50, 100 %%}, 100 episodes")
+    r.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
+    r.add_argument("--ray", default=None, metavar="ADDR", help="run on Ray: 'auto', an address, or 'local'")
+    r.add_argument(
+        "--stage",
+        choices=("paper", "deep", "all"),
+        default="all",
+        help="paper: LCRS, variants, heuristics; deep: DQN and PPO",
+    )
+    r.add_argument("--no-progress", action="store_true")
+    r.add_argument("--out", required=True)
+    rep = sub.add_parser("report", help="rebuild REPRODUCTION.md and figures from a reproduction's files")
+    rep.add_argument("dir")
+    rep.add_argument("--docs", default=None, help="write there instead of DIR (e.g. docs)")
+    args = p.parse_args(argv)
+    try:
+        if args.command == "reproduce":
+            if args.workers < 1:
+                raise ValueError(f"--workers must be >= 1, got {args.workers}")
+            out = Path(args.out)
+            stages = ("paper", "deep") if args.stage == "all" else (args.stage,)
+            reproduce(out, QUICK if args.quick else FULL, args.workers, args.ray, not args.no_progress, stages)
+            build_report(out, out)
+            print(f"wrote {out / 'REPRODUCTION.md'} and {out / 'figures'}/")
+        else:
+            run_dir = Path(args.dir)
+            if not (run_dir / "plan.json").exists():
+                raise ValueError(f"{run_dir} holds no reproduction (no plan.json)")
+            dest = Path(args.docs) if args.docs else run_dir
+            build_report(run_dir, dest)
+            print(f"wrote {dest / 'REPRODUCTION.md'} and {dest / 'figures'}/")
+    except ValueError as err:
+        raise SystemExit(f"error: {err}") from None
+    return 0
+
+
+def compare_main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m baselines.compare",
+        description=COMPARE_DOC,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--agents",
+        default="lcrs,sarsa_s,sarsa_m,sarsa,heuristic,random_bounce,random,dqn,ppo",
+        help=f"comma-separated, from: {', '.join(REGISTRY)}",
+    )
+    p.add_argument("--trials", type=int, default=3)
+    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--eval-episodes", type=int, default=10, help="frozen episodes after learning (learners)")
+    p.add_argument("--sb3-steps", type=int, default=None, help="SB3 budget per trial (default: LCRS's steps)")
+    p.add_argument(
+        "--env-arg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="any SweepField-v0 keyword (or max_episode_steps)",
+    )
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
+    p.add_argument("--no-media", action="store_true", help="skip the videos and final-field pictures")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--out", required=True)
+    args = p.parse_args(argv)
+    for name in ("trials", "episodes", "workers"):
+        if getattr(args, name) < 1:
+            raise SystemExit(f"error: --{name} must be >= 1")
+    if args.eval_episodes < 0 or (args.sb3_steps is not None and args.sb3_steps < 1):
+        raise SystemExit("error: --eval-episodes must be >= 0 and --sb3-steps >= 1")
+    agents = [a.strip() for a in args.agents.split(",") if a.strip()]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    env_kwargs = parse_kv(args.env_arg, "--env-arg")
+    t0 = time.perf_counter()
+    try:
+        specs = compare_specs(
+            agents,
+            args.trials,
+            args.episodes,
+            env_kwargs,
+            eval_episodes=args.eval_episodes,
+            sb3_steps=args.sb3_steps,
+            media=not args.no_media,
+        )
+        results = execute(specs, out / "runs", Executor(args.workers), progress=not args.no_progress)
+    except ValueError as err:
+        raise SystemExit(f"error: {err}") from None
+    records = [results[s.key] for s in sorted(specs, key=lambda s: (agents.index(s.agent), s.trial))]
+    for s in specs:
+        for name in (f"{s.media}.mp4", f"final_field_{s.media}.png") if s.media else ():
+            src = out / "runs" / f"{s.key}.{name}"
+            if src.exists():
+                shutil.copyfile(src, out / name)
+    wall = time.perf_counter() - t0
+    header = (
+        f"{args.trials} trials x {args.episodes} episodes (trial i: layout seed i, agent seed i); "
+        f"env {env_kwargs or 'defaults'}; {args.workers} worker(s); wall time {wall:.0f} s; "
+        f"{platform.machine()}, Python {platform.python_version()}.\n\n"
+        f"Command: `python -m baselines.compare {shlex.join(argv if argv is not None else sys.argv[1:])}`"
+    )
+    write_outputs(records, out, header)
+    print((out / "summary.md").read_text())
+    print(
+        f"wrote {out}/summary.csv, summary.md, learning_curves.png, records.json"
+        + ("" if args.no_media else ", <agent>.mp4, final_field_<agent>.png")
+    )
+    return 0

@@ -1,0 +1,73 @@
+"""Running a reproduction: each stage of a :class:`~baselines.experiments.plan.Plan` through the resumable runner."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.experiments.jobs import Executor, execute, result_path
+from baselines.experiments.plan import Plan, plan_runs
+from lcrs_agent.checkpoint import write_json
+
+
+def machine_info(workers: int, ray: str | None) -> dict[str, Any]:
+    import gymnasium
+
+    info = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+        "numpy": np.__version__,
+        "gymnasium": gymnasium.__version__,
+        "workers": workers,
+        "ray": ray,
+    }
+    for mod in ("torch", "stable_baselines3", "ray"):
+        try:
+            info[mod] = __import__(mod).__version__
+        except ImportError:
+            info[mod] = None
+    return info
+
+
+def reproduce(
+    out: Path,
+    plan: Plan,
+    workers: int,
+    ray: str | None,
+    progress: bool = True,
+    stages: Sequence[str] = ("paper", "deep"),
+) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "plan.json", plan.to_dict())
+    timing_path = out / "timing.json"
+    timing = json.loads(timing_path.read_text()) if timing_path.exists() else []
+    executor = Executor(workers, ray)
+    runs = plan_runs(plan)
+    for stage in stages:
+        specs = list({s.key: s for _, s in runs[stage]}.values())
+        before = sum(result_path(out / "runs", s.key).exists() for s in specs)
+        t0 = time.perf_counter()
+        execute(specs, out / "runs", executor, progress=progress)
+        wall = time.perf_counter() - t0
+        timing.append(
+            {
+                "stage": stage,
+                "plan": plan.name,
+                "runs": len(specs),
+                "new_runs": len(specs) - before,
+                "wall_seconds": round(wall, 1),
+                "when": time.strftime("%Y-%m-%d %H:%M:%S"),
+                **machine_info(workers, ray),
+            }
+        )
+        write_json(timing_path, timing)
+        print(f"stage {stage}: {timing[-1]['new_runs']} runs done in {wall:.0f} s", flush=True)
