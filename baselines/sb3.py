@@ -75,10 +75,18 @@ class SB3Agent:
     fixed field.
     """
 
-    def __init__(self, algo: str, env: gym.Env, seed: int = 0, deterministic: bool = False, **overrides: Any) -> None:
+    def __init__(
+        self,
+        algo: str,
+        env: gym.Env,
+        seed: int = 0,
+        deterministic: bool = False,
+        curve_every: int | None = None,
+        **overrides: Any,
+    ) -> None:
         cls = _algo(algo)
         self.algo = algo
-        self.env = TrackEpisodes(env)
+        self.env = TrackEpisodes(env, curve_every)
         params = {**HYPERPARAMS[algo], **overrides}
         self.model = cls("MlpPolicy", self.env, seed=seed, device="cpu", verbose=0, **params)
         self.deterministic = deterministic

@@ -40,7 +40,8 @@ class LCRSAgent:
         self.macros = MacroSet(n_states, n_actions, cfg.max_length, cfg.initial_q, cfg.max_macros_per_state)  # Step 0
         self.rng = random.Random(seed)
         self.history: deque[Experience] = deque(maxlen=self.config.history_size)  # H_u, eq. (10)
-        self.u = 0  # macro time steps so far
+        self.u = 0  # macro time steps so far: eq. (19) updates
+        self.applied = 0  # macro applications started (learning or frozen); equals u while learning
         self.episodes = 0
         self.total_steps = 0
         self.generated = {"combined": 0, "added": 0}
@@ -129,6 +130,7 @@ class LCRSAgent:
 
     def _start(self, m: Macro) -> None:
         self._root = self._node = m
+        self.applied += 1
         self._repeats = 0
         self._ret, self._discount, self._k = 0.0, 1.0, 0
 

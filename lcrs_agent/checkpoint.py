@@ -74,6 +74,7 @@ def to_dict(agent: LCRSAgent, metadata: dict[str, Any]) -> dict[str, Any]:
         "macros": [[m.id, m.state, m.action, m.q, [c.id for c in m.children.values()]] for m in agent.macros],
         "history": [[e.macro.id, e.k, e.ret, e.terminal] for e in agent.history],
         "u": agent.u,
+        "applied": agent.applied,
         "episodes": agent.episodes,
         "total_steps": agent.total_steps,
         "generated": dict(agent.generated),
@@ -146,6 +147,8 @@ def from_dict(cls: type[LCRSAgent], data: dict[str, Any]) -> LCRSAgent:
     for key in ("u", "episodes", "total_steps"):
         _need(_is_int(data[key]), f"{key} must be a non-negative integer")
         setattr(agent, key, data[key])
+    _need(_is_int(data.get("applied", data["u"])), "applied must be a non-negative integer")
+    agent.applied = data.get("applied", data["u"])  # written since 0.2; u equals it for a learning agent
     gen = data.get("generated", {})
     _need(isinstance(gen, dict) and all(_is_int(gen.get(k, 0)) for k in ("combined", "added")), "bad 'generated'")
     agent.generated = {"combined": gen.get("combined", 0), "added": gen.get("added", 0)}

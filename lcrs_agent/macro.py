@@ -146,8 +146,8 @@ class MacroSet:
             for mid, length in changed.items():
                 self.macros[mid].length = length
             return "combined"
-        if m1.children[s2] is m2:
-            return "rejected: already a child"
+        # (16) fails: m1 already has a child of state s2 (possibly m2 itself). The paper adds
+        # m3 = ((s1, a1), {m2}) to M(s1); only an exact copy of an existing macro is refused.
         if m2.length + 1 > self.max_length:
             return "rejected: longer than L_max"
         if self.max_per_state is not None and len(self.by_state[m1.state]) >= self.max_per_state:

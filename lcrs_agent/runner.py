@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
@@ -9,8 +10,9 @@ from typing import Any, Protocol, runtime_checkable
 import gymnasium as gym
 import numpy as np
 
-# Coverage levels whose first-reaching step is recorded (Fig. 5 uses 5 %, 10 %, ..., 80 %).
-COVERAGE_MARKS: tuple[float, ...] = tuple(round(0.05 * k, 2) for k in range(1, 21))
+# Coverage levels whose first-reaching step is recorded: 5 %, 10 %, ..., 100 % (Fig. 5 uses 5-80 %), and 99 %.
+COVERAGE_MARKS: tuple[float, ...] = tuple(sorted({round(0.05 * k, 2) for k in range(1, 21)} | {0.99}))
+FORWARD = 0  # SweepField-v0's forward action: the motion metrics below count it
 
 
 @runtime_checkable
@@ -29,7 +31,8 @@ class Policy(Protocol):
 
 @dataclass
 class EpisodeResult:
-    """What one episode did. ``coverage`` and ``coverage_steps`` need ``info["coverage"]``."""
+    """What one episode did. ``coverage`` and ``coverage_steps`` need ``info["coverage"]``; the motion
+    metrics (``forward`` ... ``gain_max_sum``) need SweepField's ``info`` (``gain_cells``, ``collided``, ...)."""
 
     steps: int
     ret: float
@@ -40,16 +43,36 @@ class EpisodeResult:
     """First step at which coverage reached each of COVERAGE_MARKS (only those reached)."""
     lower_bound_steps: int | None = None
     seconds: float = 0.0
+    forward: int | None = None
+    """Forward moves that moved the robot."""
+    path_px: float | None = None
+    """Length of the path its centre travelled, in px."""
+    rotations: int | None = None
+    blocked: int | None = None
+    """Forward moves that an obstacle (or another robot) blocked."""
+    gained: int | None = None
+    """Cells swept by the moves (the start footprint not counted)."""
+    gain_max_sum: int | None = None
+    """Delta S_max summed over the forward moves that moved: what they would sweep with zero overlap."""
+    curve: list[float] | None = None
+    """Coverage after every ``curve_every`` steps (only when the runner was asked for it)."""
+
+    @property
+    def overlap(self) -> float | None:
+        """Overlap of the path: 1 - gained / gain_max_sum (docs/metrics.md); None without a forward move."""
+        if not self.gain_max_sum:
+            return None
+        return 1.0 - self.gained / self.gain_max_sum
 
 
 class EpisodeTracker:
-    """Per-episode bookkeeping: steps, return, and the step each coverage mark was first reached.
+    """Per-episode bookkeeping: steps, return, the step each coverage mark was first reached, motion metrics.
 
     ``run_episode`` feeds it; so does any loop we do not own (SB3's ``learn``),
     through :class:`TrackEpisodes`.
     """
 
-    def __init__(self, info: dict[str, Any]) -> None:
+    def __init__(self, info: dict[str, Any], curve_every: int | None = None) -> None:
         self.t0 = time.perf_counter()
         self.steps, self.ret = 0, 0.0
         self.coverage = info.get("coverage")
@@ -58,6 +81,14 @@ class EpisodeTracker:
         self._next = 2.0
         if self.coverage is not None:
             self._advance()
+        self.motion = "gain_cells" in info
+        self.forward = self.rotations = self.blocked = self.gained = self.gain_max_sum = 0
+        self.path = 0.0
+        if self.motion:
+            pos = info["position"]
+            self._x, self._y = float(pos[0]), float(pos[1])
+        self.curve_every = curve_every
+        self.curve: list[float] | None = [] if curve_every else None
 
     def _advance(self) -> None:
         marks, cov = COVERAGE_MARKS, self.coverage
@@ -66,15 +97,32 @@ class EpisodeTracker:
             self._i += 1
         self._next = marks[self._i] if self._i < len(marks) else 2.0
 
-    def step(self, reward: float, info: dict[str, Any]) -> None:
+    def step(self, action: Any, reward: float, info: dict[str, Any]) -> None:
         self.steps += 1
         self.ret += reward
         if self.coverage is not None:
             self.coverage = info["coverage"]
             if self.coverage >= self._next:
                 self._advance()
+        if self.motion:
+            if action == FORWARD:
+                if info["collided"]:
+                    self.blocked += 1
+                else:
+                    self.forward += 1
+                    self.gained += info["gain_cells"]
+                    self.gain_max_sum += info["gain_max"]
+                    pos = info["position"]
+                    x, y = float(pos[0]), float(pos[1])
+                    self.path += math.hypot(x - self._x, y - self._y)
+                    self._x, self._y = x, y
+            else:
+                self.rotations += 1
+        if self.curve is not None and self.steps % self.curve_every == 0:
+            self.curve.append(self.coverage)
 
     def result(self, terminated: bool, truncated: bool, info: dict[str, Any]) -> EpisodeResult:
+        m = self.motion
         return EpisodeResult(
             steps=self.steps,
             ret=float(self.ret),
@@ -84,23 +132,37 @@ class EpisodeTracker:
             coverage_steps=self.reached,
             lower_bound_steps=info.get("lower_bound_steps"),
             seconds=time.perf_counter() - self.t0,
+            forward=self.forward if m else None,
+            path_px=self.path if m else None,
+            rotations=self.rotations if m else None,
+            blocked=self.blocked if m else None,
+            gained=self.gained if m else None,
+            gain_max_sum=self.gain_max_sum if m else None,
+            curve=self.curve,
         )
 
 
-def run_episode(env: gym.Env, policy: Policy, seed: int | None = None, max_steps: int | None = None) -> EpisodeResult:
+def run_episode(
+    env: gym.Env,
+    policy: Policy,
+    seed: int | None = None,
+    max_steps: int | None = None,
+    curve_every: int | None = None,
+) -> EpisodeResult:
     """Run one episode of ``policy`` in ``env``, from ``env.reset(seed=seed)`` to its end.
 
     ``max_steps`` (optional) truncates the episode early; the policy then sees
-    ``truncated=True`` like a TimeLimit.
+    ``truncated=True`` like a TimeLimit. ``curve_every=k`` records the coverage
+    after every k steps (:attr:`EpisodeResult.curve`).
     """
     obs, info = env.reset(seed=seed)
     policy.begin_episode(obs)
-    tracker = EpisodeTracker(info)
+    tracker = EpisodeTracker(info, curve_every)
     terminated = truncated = False
     while not (terminated or truncated):
         action = policy.act(obs)
         obs, reward, terminated, truncated, info = env.step(action)
-        tracker.step(reward, info)
+        tracker.step(action, reward, info)
         if max_steps is not None and tracker.steps >= max_steps and not terminated:
             truncated = True
         policy.observe(reward, obs, terminated, truncated)
@@ -110,19 +172,20 @@ def run_episode(env: gym.Env, policy: Policy, seed: int | None = None, max_steps
 class TrackEpisodes(gym.Wrapper):
     """Records an :class:`EpisodeResult` for every episode that runs through the wrapped env."""
 
-    def __init__(self, env: gym.Env) -> None:
+    def __init__(self, env: gym.Env, curve_every: int | None = None) -> None:
         super().__init__(env)
         self.results: list[EpisodeResult] = []
         self._tracker: EpisodeTracker | None = None
+        self._curve_every = curve_every
 
     def reset(self, **kwargs: Any):
         obs, info = self.env.reset(**kwargs)
-        self._tracker = EpisodeTracker(info)
+        self._tracker = EpisodeTracker(info, self._curve_every)
         return obs, info
 
     def step(self, action: Any):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        self._tracker.step(float(reward), info)
+        self._tracker.step(action, float(reward), info)
         if terminated or truncated:
             self.results.append(self._tracker.result(terminated, truncated, info))
         return obs, reward, terminated, truncated, info

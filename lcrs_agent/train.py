@@ -4,37 +4,33 @@ from __future__ import annotations
 
 import random
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import gymnasium as gym
 
 from lcrs_agent.agent import LCRSAgent
 from lcrs_agent.runner import EpisodeResult, episode_seed, run_episode
 
-CSV_COLUMNS = ("episode", "steps", "return", "coverage", "n_macros", "max_macro_length", "seconds")
+CSV_COLUMNS = ("episode", "steps", "applications", "return", "coverage", "n_macros", "max_macro_length", "seconds")
 
 
-@dataclass
-class EpisodeRecord:
-    """One training or evaluation episode of an LCRS agent."""
+@dataclass(kw_only=True)
+class EpisodeRecord(EpisodeResult):
+    """One training or evaluation episode of an LCRS agent: the runner's result and the agent's macro statistics."""
 
     episode: int
-    steps: int
-    ret: float
-    coverage: float | None
+    applications: int
+    """Macro applications in the episode, each closed by one eq. (19) update while learning
+    (equal to ``steps`` for per-step SARSA: sarsa and sarsa_s)."""
     n_macros: int
     max_macro_length: int
-    seconds: float
-    coverage_steps: dict[float, int] = field(default_factory=dict)
-    lower_bound_steps: int | None = None
-    terminated: bool = False
-    truncated: bool = False
 
     def csv_row(self) -> list[object]:
         cov = "" if self.coverage is None else f"{self.coverage:.6f}"
         return [
             self.episode,
             self.steps,
+            self.applications,
             f"{self.ret:.6f}",
             cov,
             self.n_macros,
@@ -43,19 +39,16 @@ class EpisodeRecord:
         ]
 
 
-def _record(episode: int, res: EpisodeResult, agent: LCRSAgent) -> EpisodeRecord:
+def _run(env: gym.Env, agent: LCRSAgent, episode: int, seed: int, curve_every: int | None = None) -> EpisodeRecord:
+    """One episode through the runner, recorded with the agent's macro statistics."""
+    applied = agent.applied
+    res = run_episode(env, agent, seed=seed, curve_every=curve_every)
     return EpisodeRecord(
+        **vars(res),
         episode=episode,
-        steps=res.steps,
-        ret=res.ret,
-        coverage=res.coverage,
+        applications=agent.applied - applied,
         n_macros=agent.n_macros,
         max_macro_length=agent.max_macro_length,
-        seconds=res.seconds,
-        coverage_steps=res.coverage_steps,
-        lower_bound_steps=res.lower_bound_steps,
-        terminated=res.terminated,
-        truncated=res.truncated,
     )
 
 
@@ -67,13 +60,15 @@ def train(
     seed: int = 0,
     callback: Callable[[EpisodeRecord, LCRSAgent], bool | None] | None = None,
     progress: bool = False,
+    curve_every: int | None = None,
 ) -> list[EpisodeRecord]:
     """Run ``episodes`` more learning episodes; return one record per episode.
 
     Episode ``e`` (counted over the agent's life, ``agent.episodes``) resets the
     env with ``episode_seed(seed, e)``, so a run split by save/load resets
     exactly like an uninterrupted one. ``callback(record, agent)`` runs after
-    each episode; returning False stops training.
+    each episode; returning False stops training. ``curve_every=k`` records
+    each episode's coverage after every k steps.
     """
     if not (isinstance(episodes, int) and episodes >= 0):
         raise ValueError(f"episodes must be an integer >= 0, got {episodes!r}")
@@ -87,8 +82,7 @@ def train(
     try:
         for _ in range(episodes):
             ep = agent.episodes
-            res = run_episode(env, agent, seed=episode_seed(seed, ep))
-            rec = _record(ep, res, agent)
+            rec = _run(env, agent, ep, episode_seed(seed, ep), curve_every)
             records.append(rec)
             if bar is not None:
                 bar.update(1)
@@ -101,7 +95,9 @@ def train(
     return records
 
 
-def evaluate(env: gym.Env, agent: LCRSAgent, episodes: int, *, seed: int = 10_000) -> list[EpisodeRecord]:
+def evaluate(
+    env: gym.Env, agent: LCRSAgent, episodes: int, *, seed: int = 10_000, curve_every: int | None = None
+) -> list[EpisodeRecord]:
     """Run a frozen agent: macros applied as learned, no Q updates, no generation.
 
     Selection draws from its own RNG seeded ``seed``, so evaluating leaves the
@@ -109,10 +105,10 @@ def evaluate(env: gym.Env, agent: LCRSAgent, episodes: int, *, seed: int = 10_00
     """
     if not (isinstance(episodes, int) and episodes >= 0):
         raise ValueError(f"episodes must be an integer >= 0, got {episodes!r}")
-    saved_rng, saved_learning = agent.rng, agent.learning
+    saved = agent.rng, agent.learning, agent.applied
     agent.rng, agent.learning = random.Random(seed), False
     try:
-        records = [_record(e, run_episode(env, agent, seed=episode_seed(seed, e)), agent) for e in range(episodes)]
+        records = [_run(env, agent, e, episode_seed(seed, e), curve_every) for e in range(episodes)]
     finally:
-        agent.rng, agent.learning = saved_rng, saved_learning
+        agent.rng, agent.learning, agent.applied = saved
     return records

@@ -14,21 +14,28 @@ from lcrs_agent.config import LCRSConfig
 
 @dataclass(frozen=True)
 class VariantSpec:
-    """A variant: whether it generates macros and whether its state includes alpha."""
+    """A variant: whether it generates macros, whether its state includes alpha, and its Step 3 default.
+
+    ``max_repeats`` is the variant's default for :attr:`LCRSConfig.max_repeats`:
+    the macro variants repeat a rule under Step 3 (s' = s); the variants without
+    macros are per-step SARSA (Table III: "applies sarsa to each rule"), one
+    selection by eq. (8) and one update by eq. (19) with T = 1 per step.
+    """
 
     name: str
     macros: bool
     swept_flag: bool
     description: str
+    max_repeats: int
 
 
 VARIANTS: dict[str, VariantSpec] = {
     v.name: v
     for v in (
-        VariantSpec("lcrs", True, True, "LCRS: 54 states (sensors + alpha), macro actions"),
-        VariantSpec("sarsa_s", False, True, "sarsa_s: 54 states, primitive rules only"),
-        VariantSpec("sarsa_m", True, False, "sarsa_m: 27 states (no alpha, HideSweptFlag), macro actions"),
-        VariantSpec("sarsa", False, False, "sarsa: 27 states, primitive rules only"),
+        VariantSpec("lcrs", True, True, "LCRS: 54 states (sensors + alpha), macro actions", 2),
+        VariantSpec("sarsa_s", False, True, "sarsa_s: 54 states, per-step SARSA on primitive rules", 0),
+        VariantSpec("sarsa_m", True, False, "sarsa_m: 27 states (no alpha, HideSweptFlag), macro actions", 2),
+        VariantSpec("sarsa", False, False, "sarsa: 27 states, per-step SARSA on primitive rules", 0),
     )
 }
 
@@ -41,11 +48,14 @@ def variant_spec(name: str) -> VariantSpec:
 
 
 def variant_config(name: str, **overrides: Any) -> LCRSConfig:
-    """The variant's LCRSConfig: Table II defaults, ``macros`` fixed by the variant."""
+    """The variant's LCRSConfig: Table II defaults, ``macros`` fixed by the variant, its Step 3 default.
+
+    ``max_repeats`` may be overridden (the Step 3 ablation of sarsa and sarsa_s).
+    """
     spec = variant_spec(name)
     if "macros" in overrides and overrides["macros"] != spec.macros:
         raise ValueError(f"variant {name!r} has macros={spec.macros}; choose another variant instead")
-    return LCRSConfig(**{**overrides, "macros": spec.macros})
+    return LCRSConfig(**{"max_repeats": spec.max_repeats, **overrides, "macros": spec.macros})
 
 
 def make_variant_env(name: str, **env_kwargs: Any) -> gym.Env:

@@ -40,6 +40,17 @@ def check_real(name: str, v: Any, lo: float, hi: float | None = None, *, lo_open
     return float(v)
 
 
+def check_choice(name: str, v: Any, choices: tuple[str, ...]) -> str:
+    """Return ``v`` or raise ValueError naming ``name`` and the allowed values."""
+    if not (isinstance(v, str) and v in choices):
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, got {v!r}")
+    return v
+
+
+FRONT_FIELDS = ("crescent", "footprint", "strip")
+SENSOR_MODELS = ("band", "ray")
+
+
 @dataclass(frozen=True)
 class SweepConfig:
     """Parameters of the sweeping task (paper section IV; NOTES.md for the open ones).
@@ -55,13 +66,21 @@ class SweepConfig:
     obstacle_size: tuple[int, int] = (20, 80)
     """Inclusive range of each obstacle side, drawn uniformly as integers."""
     robot_radius: int = 10
-    step_length: float = 10.0
+    step_length: int = 10
+    """Forward move in px: ``step_length`` cells on an axis, ``round(step_length / sqrt 2)`` per axis on a
+    diagonal (the robot's centre stays on a cell centre). An integer in [1, 2 * robot_radius]."""
     start_heading: int = 0
     """0 = east (+x), counter-clockwise in 45 degree steps (2 = north, up on screen)."""
     close_range: float = 20.0
     far_range: float = 60.0
     theta: float = 1.0
     """Eq. (2): alpha = 1 when the swept fraction S'_t of the front field is >= theta."""
+    front_field: str = "crescent"
+    """The front field of S'_t: 'crescent' (what a forward move would add to the current footprint),
+    'footprint' (the whole footprint after the move) or 'strip' (the band ahead, far_range deep)."""
+    sensor_model: str = "band"
+    """'band': distance the robot's body can travel before touching an obstacle; 'ray': distance from
+    the robot's edge to the first obstacle on its centre line."""
     coverage_goal: float = 0.8
     layout_seed: int | None = None
     layout: Any = field(default=None, compare=False)
@@ -118,13 +137,18 @@ class SweepConfig:
         set_(self, "obstacle_size", (lo, hi))
         r = check_int("robot_radius", self.robot_radius, 1, fs // 4)
         # A step longer than the robot's diameter could jump over a thin obstacle.
-        set_(self, "step_length", check_real("step_length", self.step_length, 1.0, 2.0 * r))
+        step = self.step_length
+        if _is_real(step) and float(step).is_integer():
+            step = int(step)  # 10.0 is 10; 10.5 is refused below, not rounded
+        set_(self, "step_length", check_int("step_length", step, 1, 2 * r))
         set_(self, "start_heading", check_int("start_heading", self.start_heading, 0, 7))
         cr = check_real("close_range", self.close_range, 0.0, lo_open=True)
         check_real("far_range", self.far_range, cr, lo_open=True)
         set_(self, "close_range", cr)
         set_(self, "far_range", float(self.far_range))
         set_(self, "theta", check_real("theta", self.theta, 0.0, 1.0))
+        check_choice("front_field", self.front_field, FRONT_FIELDS)
+        check_choice("sensor_model", self.sensor_model, SENSOR_MODELS)
         set_(self, "coverage_goal", check_real("coverage_goal", self.coverage_goal, 0.0, 1.0, lo_open=True))
         if self.layout_seed is not None:
             set_(self, "layout_seed", check_int("layout_seed", self.layout_seed, 0, 2**63 - 1))

@@ -9,20 +9,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sweep_env import geometry, sensors
+from sweep_env import sensors
 from sweep_env.config import SweepConfig
-from sweep_env.layout import Layout, goal_cells, make_layout
+from sweep_env.dynamics import Field
+from sweep_env.layout import Layout, make_layout
 
 FORWARD, ROTATE_LEFT, ROTATE_RIGHT = 0, 1, 2
 ACTION_NAMES = ("forward", "rotate_left", "rotate_right")
-
-try:  # numpy's C function, without the Python wrapper's axis handling (2x faster on small arrays)
-    from numpy._core.multiarray import count_nonzero as _count_nonzero
-except ImportError:  # pragma: no cover - other numpy layouts
-    _count_nonzero = np.count_nonzero
-
-# Values of the per-cell sweep state array.
-NOT_WORKING, UNSWEPT, SWEPT = 0, 1, 2
 
 
 class SweepFieldEnv(gym.Env):
@@ -31,7 +24,8 @@ class SweepFieldEnv(gym.Env):
     Observation: ``Discrete(54)``, see :func:`sweep_env.encode_obs`
     (front, left, right readings in {none, far, close} and alpha of eq. 2).
     Actions: 0 forward, 1 rotate left 45 degrees, 2 rotate right 45 degrees.
-    Reward: eq. (3), ``2 * gain / gain_max - 1`` with the gain in swept cells.
+    Reward: eq. (3), ``2 * gain / gain_max - 1`` with the gain in swept cells and
+    ``gain_max`` (Delta S_max) the cells a forward move adds on fresh ground.
     Terminates at the first step with coverage S_t >= ``coverage_goal``.
 
     All keyword arguments are those of :class:`sweep_env.SweepConfig`.
@@ -47,19 +41,14 @@ class SweepFieldEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": cfg.render_fps}
         self.observation_space = spaces.Discrete(sensors.N_STATES)
         self.action_space = spaces.Discrete(3)
-
-        self.gain_max = geometry.max_forward_gain(cfg.robot_radius, cfg.step_length)
-        self._moves = [geometry.heading_vector(h, cfg.step_length) for h in range(8)]
-        self._crescents: dict[tuple[int, int], np.ndarray] = {}
+        self.field = Field(cfg, 1)
         self.layout: Layout | None = None
-        self._state: np.ndarray | None = None
         if cfg.obstacle_grid is not None:
             self._set_layout(make_layout(cfg, None))
         elif cfg.layout_seed is not None:  # the paper's protocol: learn in one field
             self._set_layout(make_layout(cfg, np.random.default_rng(cfg.layout_seed)))
         self._renderer: Any = None
-        self.x = self.y = 0.0
-        self.heading = cfg.start_heading
+        self._started = False
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[int, dict[str, Any]]:
@@ -69,47 +58,35 @@ class SweepFieldEnv(gym.Env):
         cfg = self.config
         if self.layout is None or (cfg.layout_seed is None and cfg.obstacle_grid is None):
             self._set_layout(make_layout(cfg, self.np_random))
-        lay = self.layout
-        assert lay is not None and self._state is not None
-        np.copyto(self._state, self._template)
-        row, col = lay.start
-        self.x, self.y = col - lay.pad + 0.5, row - lay.pad + 0.5
-        self.heading = cfg.start_heading
-        self._cell = lay.flat(row, col)
-        self._swept = 0
-        self._swept += self._sweep(self._cell)
-        self._steps = 0
-        self.lower_bound_steps = math.ceil((self._target - self._swept) / self.gain_max)
-        obs, info = self._observe(0, False)
+        f = self.field
+        row, col = self.layout.start
+        f.reset([(row, col, cfg.start_heading)])
+        # Forward moves needed with zero overlap: what the goal lacks after the start footprint.
+        self.lower_bound_steps = math.ceil((f.target - f.swept) / f.body.max_gain)
+        self._started = True
+        obs, info = self._observe(0, f.body.gain_max[cfg.start_heading], False)
         if self.render_mode == "human":
             self.render()
         return obs, info
 
     def step(self, action: Any) -> tuple[int, SupportsFloat, bool, bool, dict[str, Any]]:
-        if self._state is None:
+        if not self._started:
             raise RuntimeError("call reset() before step()")
         if action not in (0, 1, 2):  # accepts Python and numpy integers
             raise ValueError(f"action must be 0 (forward), 1 (rotate left) or 2 (rotate right), got {action!r}")
-        gain = 0
-        collided = False
+        f = self.field
+        gain_max = f.body.gain_max[f.heading[0]]  # Delta S_max of this step's move
+        gain, collided = 0, False
         if action == FORWARD:
-            moved = self._try_forward()
-            if moved is None:
-                collided = True
-            else:
-                gain = self._sweep(moved)
-                self._swept += gain
-        elif action == ROTATE_LEFT:
-            self.heading = (self.heading + 1) % 8
+            gain, collided = f.forward(0, self.np_random)
         else:
-            self.heading = (self.heading - 1) % 8
-        self._steps += 1
-        # Eq. (3) with Delta S_t / Delta S_max = gain / gain_max (both in cells).
-        reward = 2.0 * gain / self.gain_max - 1.0
+            f.rotate(0, 1 if action == ROTATE_LEFT else -1)
+        # Eq. (3): (Delta S_t - Delta S_max / 2) / (Delta S_max / 2), both in cells.
+        reward = 2.0 * gain / gain_max - 1.0
         if reward > 1.0:  # only with motion_noise: a longer-than-nominal step
             reward = 1.0
-        terminated = self._swept >= self._target
-        obs, info = self._observe(gain, collided)
+        terminated = f.swept >= f.target
+        obs, info = self._observe(gain, gain_max, collided)
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, False, info
@@ -120,7 +97,7 @@ class SweepFieldEnv(gym.Env):
             return None
         from sweep_env import render
 
-        if self._state is None:
+        if not self._started:
             raise RuntimeError("call reset() before render()")
         frame = render.draw_frame(self)
         if self.render_mode == "rgb_array":
@@ -139,115 +116,63 @@ class SweepFieldEnv(gym.Env):
     @property
     def coverage(self) -> float:
         """S_t of eq. (1), as a fraction of the working field."""
-        return self._swept / self._working_area
+        return self.field.coverage
+
+    @property
+    def gain_max(self) -> tuple[int, ...]:
+        """Delta S_max of eq. (3) per heading: the cells a forward move adds on fresh ground."""
+        return self.field.body.gain_max
 
     @property
     def swept_mask(self) -> np.ndarray:
         """Bool (field_size, field_size) array of swept cells."""
+        from sweep_env.dynamics import SWEPT
+
         lay = self.layout
-        assert lay is not None and self._state is not None
         p = lay.pad
-        return self._state.reshape(lay.shape)[p:-p, p:-p] == SWEPT
+        return self.field.state.reshape(lay.shape)[p:-p, p:-p] == SWEPT
 
     @property
     def working_mask(self) -> np.ndarray:
         """Bool (field_size, field_size) array of the working field."""
         lay = self.layout
-        assert lay is not None
         p = lay.pad
         return lay.working[p:-p, p:-p]
+
+    def front_swept(self) -> float:
+        """S'_t of eq. (2) for the robot as it stands."""
+        return self.field.front_swept(0)
 
     # ------------------------------------------------------------- internals
     def _set_layout(self, lay: Layout) -> None:
         self.layout = lay
-        self._template = np.where(lay.working, UNSWEPT, NOT_WORKING).astype(np.int8).ravel()
-        if self._state is None or self._state.shape != self._template.shape:
-            self._state = self._template.copy()
-            self._crescents.clear()
-        self._reach = lay.reach.ravel()
-        lo = int(lay.footprint.min())
-        self._footprint = (lay.footprint - lo, lo)
-        self._dist_flat = lay.distances.ravel()
-        self._reading_flat = lay.readings.ravel()
-        self._working_area = lay.working_area
-        self._target = goal_cells(self.config.coverage_goal, lay.working_area)
+        self.field.set_layout(lay)
 
-    def _sweep(self, cell: int) -> int:
-        """Mark the footprint at ``cell`` swept; return the number of newly swept cells."""
-        offsets, lo = self._footprint
-        window = self._state[cell + lo :]  # a view: relative offsets avoid an index array per call
-        gain = int(_count_nonzero(window.take(offsets) == UNSWEPT))
-        window.put(offsets, SWEPT)
-        return gain
-
-    def _try_forward(self) -> int | None:
-        """Move forward if the footprint stays in the reachable free space; return the new cell."""
-        cfg = self.config
-        if cfg.noisy_motion:
-            len_std, ang_std = cfg.motion_noise
-            rng = self.np_random
-            length = cfg.step_length + (rng.normal(0.0, len_std) if len_std else 0.0)
-            angle = math.radians(45.0 * self.heading + (rng.normal(0.0, ang_std) if ang_std else 0.0))
-            vx, vy = length * math.cos(angle), -length * math.sin(angle)
-        else:
-            vx, vy = self._moves[self.heading]
-        nx, ny = self.x + vx, self.y + vy
-        lay = self.layout
-        col, row = math.floor(nx) + lay.pad, math.floor(ny) + lay.pad
-        if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
-            return None
-        cell = row * lay.stride + col
-        if not self._reach[cell]:
-            return None
-        self.x, self.y, self._cell = nx, ny, cell
-        return cell
-
-    def _crescent(self, shift: tuple[int, int]) -> tuple[np.ndarray, int]:
-        """Crescent of a move by ``shift`` as (offsets from lo, lo) relative to the new cell."""
-        cres = self._crescents.get(shift)
-        if cres is None:
-            flat = geometry.flat_offsets(geometry.crescent_offsets(self.config.robot_radius, shift), self.layout.stride)
-            lo = int(flat.min())
-            cres = self._crescents[shift] = (flat - lo, lo + shift[1] * self.layout.stride + shift[0])
-        return cres
-
-    def front_swept(self) -> float:
-        """S'_t: swept fraction of the working cells a noise-free forward move would add (eq. 2)."""
-        x, y = self.x, self.y
-        vx, vy = self._moves[self.heading]
-        offsets, lo = self._crescent((math.floor(x + vx) - math.floor(x), math.floor(y + vy) - math.floor(y)))
-        v = self._state[self._cell + lo :].take(offsets)
-        sweepable = _count_nonzero(v)
-        if sweepable == 0:
-            return 1.0
-        return (sweepable - _count_nonzero(v == UNSWEPT)) / sweepable
-
-    def _observe(self, gain: int, collided: bool) -> tuple[int, dict[str, Any]]:
-        cfg = self.config
-        h, cell = self.heading, self._cell
-        base = 8 * cell
-        dirs = (base + h, base + (h + 2) % 8, base + (h - 2) % 8)  # front, left (+90), right (-90)
-        flat = self._dist_flat
-        d = [flat.item(i) for i in dirs]
+    def _observe(self, gain: int, gain_max: int, collided: bool) -> tuple[int, dict[str, Any]]:
+        cfg, f = self.config, self.field
+        h = f.heading[0]
+        kf, kl, kr = f.sensor_steps(0)
+        d = [f.distance(kf, h), f.distance(kl, (h + 2) % 8), f.distance(kr, (h - 2) % 8)]
         if cfg.sensor_noise:
             noise = self.np_random.normal(0.0, cfg.sensor_noise, size=3)
             d = [d[i] + float(noise[i]) for i in range(3)]
-            rd = [sensors.reading(x, cfg.close_range, cfg.far_range) for x in d]
-        else:
-            flat = self._reading_flat
-            rd = [flat.item(i) for i in dirs]
-        fs = self.front_swept()
-        alpha = 1 if fs >= cfg.theta else 0
+        cr, fr = cfg.close_range, cfg.far_range
+        rd = [2 if x < cr else 1 if x < fr else 0 for x in d]  # close, far, none
+        fs = f.front_swept(0)
+        alpha = 1 if fs >= cfg.theta else 0  # eq. (2)
         if cfg.swept_flip_prob and self.np_random.random() < cfg.swept_flip_prob:
             alpha = 1 - alpha
         obs = ((rd[0] * 3 + rd[1]) * 3 + rd[2]) * 2 + alpha
+        area = f.working_area
         info = {
-            "coverage": self._swept / self._working_area,
-            "coverage_gain": gain / self._working_area,
+            "coverage": f.swept / area,
+            "coverage_gain": gain / area,
+            "gain_cells": gain,
+            "gain_max": gain_max,
             "front_swept": float(fs),
-            "position": (self.x, self.y),
+            "position": np.array((f.x[0], f.y[0])),
             "heading": h,
-            "distances": (d[0], d[1], d[2]),
+            "distances": np.array(d),
             "collided": collided,
             "lower_bound_steps": self.lower_bound_steps,
         }

@@ -35,13 +35,18 @@ HEADING_DIRS: tuple[tuple[int, int], ...] = (
 SQRT2 = math.sqrt(2.0)
 
 
-def heading_vector(heading: int, length: float) -> tuple[float, float]:
-    """Displacement (dx, dy) of a move of ``length`` px along ``heading``."""
-    dx, dy = HEADING_DIRS[heading % 8]
-    if dx and dy:
-        s = length / SQRT2
-        return dx * s, dy * s
-    return float(dx * length), float(dy * length)
+def lattice_moves(step_length: int) -> tuple[tuple[int, int], ...]:
+    """The cell shift of a noise-free forward move along each heading.
+
+    The robot's centre stays on a cell centre: one integer move per heading,
+    ``step_length`` cells along an axis and ``round(step_length / sqrt 2)``
+    cells along both axes on a diagonal (7 for 10 px: a 9.9 px move).
+    """
+    diag = max(1, round(step_length / SQRT2))
+    return tuple(
+        (dx * (diag if dx and dy else step_length), dy * (diag if dx and dy else step_length))
+        for dx, dy in HEADING_DIRS
+    )
 
 
 @cache
@@ -81,23 +86,38 @@ def crescent_offsets(radius: int, shift: tuple[int, int]) -> list[tuple[int, int
     return out
 
 
-def nominal_shifts(step_length: float, heading: int) -> list[tuple[int, int]]:
-    """Every cell shift a noise-free forward move along ``heading`` can produce.
+def strip_offsets(radius: int, heading: int, depth: int) -> tuple[list[tuple[int, int]], list[int]]:
+    """The band ahead of the footprint, ``depth`` cell steps along ``heading``, nearest cells first.
 
-    The robot's centre is continuous, so a move by ``(vx, vy)`` shifts the cell
-    by ``floor(frac + v)``: one of at most two integers per axis.
+    Returns the cell offsets (from the robot's centre) that the footprint at
+    1, 2, ..., ``depth`` cell steps covers and the footprint at 0 does not,
+    ordered by the first step k that covers them, and ``upto[k]``: how many of
+    them steps 1..k cover (``upto[0] = 0``).
     """
-    vx, vy = heading_vector(heading, step_length)
+    dx, dy = HEADING_DIRS[heading]
+    seen = set(disk_offsets(radius))
+    out: list[tuple[int, int]] = []
+    upto = [0]
+    for k in range(1, depth + 1):
+        for ox, oy in disk_offsets(radius):
+            c = (ox + k * dx, oy + k * dy)
+            if c not in seen:
+                seen.add(c)
+                out.append(c)
+        upto.append(len(out))
+    return out, upto
 
-    def options(v: float) -> set[int]:
-        return {math.floor(v), math.floor(v + 1.0 - 1e-12)} if v != int(v) else {int(v)}
 
-    return sorted((a, b) for a in options(vx) for b in options(vy))
-
-
-def max_forward_gain(radius: int, step_length: float) -> int:
-    """Delta S_max of eq. (3) in cells: the largest crescent of a noise-free forward move."""
-    return max(len(crescent_offsets(radius, s)) for h in range(8) for s in nominal_shifts(step_length, h))
+@cache
+def overlap_table(radius: int) -> np.ndarray:
+    """``t[dy + 2r, dx + 2r]``: whether footprints whose centres are (dx, dy) cells apart share a cell (read-only)."""
+    n = 4 * radius + 1
+    t = np.zeros((n, n), dtype=bool)
+    for ax, ay in disk_offsets(radius):
+        for bx, by in disk_offsets(radius):
+            t[ay - by + 2 * radius, ax - bx + 2 * radius] = True
+    t.flags.writeable = False
+    return t
 
 
 def dilate(mask: np.ndarray, radius: int) -> np.ndarray:
@@ -120,6 +140,35 @@ def dilate(mask: np.ndarray, radius: int) -> np.ndarray:
             out[: h - dy] |= run[dy:]
         else:
             out[-dy:] |= run[: h + dy]
+    return out
+
+
+def dilate_grid(
+    points: np.ndarray, origin: tuple[int, int], spacing: int, shape: tuple[int, int], radius: int
+) -> np.ndarray:
+    """:func:`dilate` of a mask that is True only on a regular grid, at a tenth of the cost.
+
+    ``points[i, j]`` stands for cell ``(origin[0] + spacing * i, origin[1] + spacing * j)``
+    of an array of ``shape``; only the grid rows are dilated horizontally, then
+    each is OR-ed into the ``2 * radius + 1`` rows its footprints cover.
+    """
+    h, w = shape
+    oy, ox = origin
+    nr, nc = points.shape
+    rows = np.zeros((nr, w + 2 * radius + 1), dtype=np.int32)
+    rows[:, radius + ox + spacing * np.arange(nc)] = points
+    cs = np.zeros((nr, w + 2 * radius + 2), dtype=np.int32)
+    np.cumsum(rows, axis=1, out=cs[:, 1:])  # cs[:, radius + x + 1]: points in columns up to x
+    runs: dict[int, np.ndarray] = {}
+    out = np.zeros(shape, dtype=bool)
+    ys0 = oy + spacing * np.arange(nr)
+    for dy, hw in zip(range(-radius, radius + 1), disk_half_widths(radius), strict=True):
+        run = runs.get(hw)
+        if run is None:  # any point in columns x - hw .. x + hw
+            run = runs[hw] = (cs[:, radius + hw + 1 : radius + hw + 1 + w] - cs[:, radius - hw : radius - hw + w]) > 0
+        ys = ys0 + dy
+        ok = (ys >= 0) & (ys < h)
+        out[ys[ok]] |= run[ok]
     return out
 
 
@@ -177,41 +226,62 @@ def lattice_reach(free: np.ndarray, seed: tuple[int, int], shifts: list[tuple[in
     return reached
 
 
+def _steps_down(grid: np.ndarray) -> np.ndarray:
+    """``k[q, c]``: rows from row q down to the first True row below it in column c (int16)."""
+    rows = grid.shape[0]
+    big = np.int16(np.iinfo(np.int16).max)
+    rev = np.arange(rows - 1, -1, -1, dtype=np.int16)[:, None]
+    nxt = np.where(grid[::-1], rev, big)
+    np.minimum.accumulate(nxt, axis=0, out=nxt)  # reversed: first True row at or below each row
+    nxt = nxt[::-1]
+    k = np.empty(grid.shape, dtype=np.int16)
+    np.subtract(nxt[1:], np.arange(rows - 1, dtype=np.int16)[:, None], out=k[:-1])
+    k[-1] = 1
+    return k
+
+
 def ray_steps(blocked: np.ndarray) -> np.ndarray:
     """For each heading, lattice steps from each cell to the first blocked cell.
 
-    Returns an int32 array of shape (8, H, W): ``k[h, y, x]`` is the smallest
-    k >= 1 with ``blocked[y + k*dy, x + k*dx]``. Cells on the border get 1
-    (rays there would leave the array; the padded border is all wall).
+    Returns an int16 array of shape (8, H * W), heading-major over the flat
+    cells: ``k[h, y * W + x]`` is the smallest k >= 1 with
+    ``blocked[y + k*dy, x + k*dx]``. ``blocked`` must be True on its border, so
+    that every ray of an inner cell ends inside the array (the values of border
+    cells are meaningless), and H, W < 32768.
+
+    Each heading is turned into "down the rows" of a 2-D view: a transpose for
+    east and west, a flip for north, and for the diagonals the flat array
+    reshaped to width W +- 1, where one row down is one diagonal step. The
+    next blocked cell below is then a cumulative minimum down the columns.
     """
     h, w = blocked.shape
-    out = np.ones((8, h, w), dtype=np.int32)
+    if max(h, w) >= 2**15:
+        raise ValueError(f"ray_steps needs arrays under 32768 cells a side, got {blocked.shape}")
+    n = h * w
+    flat = blocked.ravel()
+    out = np.empty((8, n), dtype=np.int16)
     for hd, (dx, dy) in enumerate(HEADING_DIRS):
-        k = out[hd]
-        # Sweep against the ray direction so each cell's successor is already done.
-        if dx != 0:
-            cols = range(w - 2, 0, -1) if dx > 0 else range(1, w - 1)
-            for x in cols:
-                nb = blocked[:, x + dx]
-                nk = k[:, x + dx]
-                if dy == 0:
-                    k[:, x] = np.where(nb, 1, nk + 1)
-                elif dy > 0:
-                    k[:-1, x] = np.where(nb[1:], 1, nk[1:] + 1)
-                else:
-                    k[1:, x] = np.where(nb[:-1], 1, nk[:-1] + 1)
+        if dy == 0:  # east / west: rows of the transposed array
+            grid = blocked.T if dx > 0 else blocked.T[::-1]
+            k = _steps_down(grid)
+            out[hd] = (k if dx > 0 else k[::-1]).T.ravel()
+            continue
+        o = dy * w + dx
+        src = flat if o > 0 else flat[::-1]
+        o = abs(o)
+        rows = -(-n // o)
+        if rows * o == n:
+            grid = src.reshape(rows, o)
         else:
-            rows = range(h - 2, 0, -1) if dy > 0 else range(1, h - 1)
-            for y in rows:
-                k[y] = np.where(blocked[y + dy], 1, k[y + dy] + 1)
+            grid = np.ones(rows * o, dtype=bool)
+            grid[:n] = src
+            grid = grid.reshape(rows, o)
+        k = _steps_down(grid).ravel()[:n]
+        out[hd] = k if src is flat else k[::-1]
     return out
 
 
-def ray_distances(steps: np.ndarray) -> np.ndarray:
-    """Distance (px) to the first blocked cell, per heading, from ``ray_steps``.
-
-    From a cell centre, an axis ray meets the k-th cell's edge after k - 1/2 px,
-    a diagonal ray its corner after (k - 1/2) * sqrt(2) px.
-    """
-    scale = np.array([SQRT2 if dx and dy else 1.0 for dx, dy in HEADING_DIRS])
-    return ((steps - 0.5) * scale[:, None, None]).astype(np.float32)
+def step_scale(heading: int) -> float:
+    """Length in px of one lattice cell step along ``heading``: 1 on the axes, sqrt 2 on diagonals."""
+    dx, dy = HEADING_DIRS[heading % 8]
+    return SQRT2 if dx and dy else 1.0

@@ -11,6 +11,8 @@ from sweep_env.config import SweepConfig
 
 OBSTACLE_PLACEMENT_TRIES = 100  # per obstacle, before the request is declared impossible
 
+Rect = tuple[int, int, int, int]  # x0, y0, width, height in field cells
+
 
 class LayoutError(ValueError):
     """A layout that cannot serve the task (blocked start, goal out of reach)."""
@@ -25,11 +27,15 @@ def start_cell(field_size: int) -> tuple[int, int]:
     return field_size // 2, field_size // 2
 
 
-def random_obstacles(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
-    """Draw ``n_obstacles`` axis-aligned rectangles, none overlapping the start footprint."""
+def random_obstacles(rng: np.random.Generator, cfg: SweepConfig) -> tuple[np.ndarray, list[Rect]]:
+    """Draw ``n_obstacles`` axis-aligned rectangles, none overlapping the start footprint.
+
+    Returns the obstacle grid and the rectangles (x0, y0, width, height).
+    """
     fs = cfg.field_size
     lo, hi = cfg.obstacle_size
     grid = np.zeros((fs, fs), dtype=bool)
+    rects: list[Rect] = []
     sr, sc = start_cell(fs)
     r = cfg.robot_radius
     for i in range(cfg.n_obstacles):
@@ -42,31 +48,55 @@ def random_obstacles(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
             ny = min(max(sr, y0), y0 + h - 1) - sr
             if nx * nx + ny * ny > r * r:
                 grid[y0 : y0 + h, x0 : x0 + w] = True
+                rects.append((x0, y0, w, h))
                 break
         else:
             raise PlacementError(
                 f"could not place obstacle {i} of obstacle_size={cfg.obstacle_size} without covering "
                 f"the start in {OBSTACLE_PLACEMENT_TRIES} tries; use smaller obstacles or a larger field_size"
             )
-    return grid
+    return grid, rects
+
+
+def _cfree_of_rects(shape: tuple[int, int], pad: int, radius: int, rects: list[Rect]) -> np.ndarray:
+    """Configuration-space free cells of a padded field with rectangular obstacles, painted directly.
+
+    Equal to ``~dilate(blocked, radius)``: a cell is not free if the footprint
+    there reaches a wall (within ``pad + radius`` of the array edge) or an
+    obstacle, i.e. lies in the rectangle grown by the footprint's half-width
+    in each of its rows.
+    """
+    h, w = shape
+    e = pad + radius
+    cfree = np.zeros(shape, dtype=bool)
+    cfree[e : h - e, e : w - e] = True
+    widths = geometry.disk_half_widths(radius)
+    for x0, y0, rw, rh in rects:
+        x0, y0 = x0 + pad, y0 + pad
+        for dy, hw in zip(range(-radius, radius + 1), widths, strict=True):
+            cfree[max(0, y0 - dy) : y0 + rh - dy, max(0, x0 - hw) : x0 + rw + hw] = False
+    return cfree
 
 
 class Layout:
     """A static field and its precomputed tables.
 
     Everything that depends only on the obstacles is computed here once, so a
-    step costs O(robot): configuration-space free cells, the working field
-    (cells the footprint can reach from the start, by flood fill), sensor
-    distances per cell and heading, and the footprint/crescent index offsets.
+    step costs O(robot): configuration-space free cells (where the footprint
+    touches no obstacle), the part of them connected to the start (``reach``,
+    by flood fill), the working field (cells the footprint can sweep from
+    there), and per heading and cell how many lattice cell steps the sensors
+    see (``band_steps``: how far the footprint can travel; ``sensor_steps``:
+    what the sensors read, the same unless ``sensor_model="ray"``).
     """
 
-    def __init__(self, obstacles: np.ndarray, cfg: SweepConfig) -> None:
+    def __init__(self, obstacles: np.ndarray, cfg: SweepConfig, rects: list[Rect] | None = None) -> None:
         fs = cfg.field_size
         if obstacles.shape != (fs, fs):
             raise ValueError(f"obstacles must have shape {(fs, fs)}, got {obstacles.shape}")
         self.field_size = fs
         self.radius = r = cfg.robot_radius
-        self.pad = pad = r + math.ceil(cfg.step_length) + 2
+        self.pad = pad = r + cfg.step_length + 2
         self.shape = (fs + 2 * pad, fs + 2 * pad)
         self.stride = self.shape[1]
         self.obstacles = obstacles
@@ -76,9 +106,13 @@ class Layout:
 
         sr, sc = start_cell(fs)
         self.start = (sr + pad, sc + pad)
-        cfree = ~geometry.dilate(blocked, r)
-        cfree[: r + 1] = cfree[-r - 1 :] = False
-        cfree[:, : r + 1] = cfree[:, -r - 1 :] = False
+        if rects is not None:
+            cfree = _cfree_of_rects(self.shape, pad, r, rects)
+        else:
+            cfree = ~geometry.dilate(blocked, r)
+            cfree[: r + 1] = cfree[-r - 1 :] = False
+            cfree[:, : r + 1] = cfree[:, -r - 1 :] = False
+        self.cfree = cfree
         if not cfree[self.start]:
             rows, cols = np.nonzero(blocked[sr + pad - r : sr + pad + r + 1, sc + pad - r : sc + pad + r + 1])
             raise LayoutError(
@@ -91,47 +125,49 @@ class Layout:
         self.working_area = int(np.count_nonzero(self.working))
         self.footprint = geometry.flat_offsets(geometry.disk_offsets(r), self.stride)
 
-        # Sensor tables: distances[i, h] = how far the footprint can travel along heading h from
-        # cell i before it touches an obstacle, i.e. the distance from the robot's edge to the
-        # nearest obstacle in the band the robot's body sweeps. A ray along the centre line
-        # alone would miss obstacles the body hits, and leave a blocked robot reading "none".
-        # Cell-major, shape (cells, 8): a step reads its three sensors from one cache line.
-        # readings[i, h]: 0 none, 1 far, 2 close.
-        self.distances = np.ascontiguousarray(geometry.ray_distances(geometry.ray_steps(~cfree)).reshape(8, -1).T)
-        self.readings = ((self.distances < cfg.far_range).astype(np.int8) + (self.distances < cfg.close_range)).astype(
-            np.int8
-        )
+        # band_steps[h, i]: lattice cell steps along heading h from cell i to the first cell where the
+        # footprint would touch an obstacle: the sensors see the band the robot's body sweeps, not just
+        # the centre line (which misses obstacles the body hits off-centre). Heading-major int16.
+        self.band_steps = geometry.ray_steps(~cfree)
+        # The centre-ray reading (sensor_model="ray"): steps to the first obstacle cell on the centre line.
+        self.sensor_steps = self.band_steps if cfg.sensor_model == "band" else geometry.ray_steps(blocked)
 
     def flat(self, row: int, col: int) -> int:
         """Flat index of padded cell (row, col)."""
         return row * self.stride + col
 
-    def achievable_area(self, step_length: float) -> int:
-        """Area (cells) swept by footprints at cells reachable with the start's noise-free step shifts.
+    def _axis_lattice_area(self, step: int) -> int:
+        """Working cells swept by the footprints at the cells reachable with axis moves alone.
 
-        An estimate of what the robot can cover: its true positions are
-        continuous, this follows the integer shifts of a move from the start.
+        A lower bound on what the robot can sweep (the diagonal moves reach more),
+        cheap: a flood fill on the coarse grid of the start's axis lattice.
         """
-        frac = 0.5  # the robot starts at a cell centre
-        shifts = set()
-        for h in range(8):
-            vx, vy = geometry.heading_vector(h, step_length)
-            shifts.add((math.floor(frac + vx), math.floor(frac + vy)))
-        lattice = geometry.lattice_reach(self.reach, self.start, sorted(shifts))
+        sy, sx = self.start[0] % step, self.start[1] % step
+        coarse = np.pad(self.reach[sy::step, sx::step], 1)  # flood_fill wants a False border
+        seed = ((self.start[0] - sy) // step + 1, (self.start[1] - sx) // step + 1)
+        points = geometry.flood_fill(coarse, seed)[1:-1, 1:-1]
+        swept = geometry.dilate_grid(points, (sy, sx), step, self.shape, self.radius)
+        return int(np.count_nonzero(swept & self.working))
+
+    def lattice_area(self, moves: tuple[tuple[int, int], ...]) -> int:
+        """Working cells swept by the footprints at every cell the noise-free moves can reach (exact, slow)."""
+        lattice = geometry.lattice_reach(self.reach, self.start, sorted(set(moves)))
         return int(np.count_nonzero(geometry.dilate(lattice, self.radius) & self.working))
 
     def check_goal(self, cfg: SweepConfig) -> None:
-        """Raise LayoutError if the coverage goal is trivially met or out of reach."""
+        """Raise LayoutError if the coverage goal is trivially met or out of reach of noise-free moves."""
         target = goal_cells(cfg.coverage_goal, self.working_area)
         if len(self.footprint) >= target:
             raise LayoutError(
                 f"the start footprint alone covers coverage_goal={cfg.coverage_goal} of a working field "
                 f"of {self.working_area} px: the robot is boxed in"
             )
-        achievable = self.achievable_area(cfg.step_length)
+        if self._axis_lattice_area(cfg.step_length) >= target:
+            return  # the usual case; the exact count below is only needed near the limit
+        achievable = self.lattice_area(geometry.lattice_moves(cfg.step_length))
         if achievable < target:
             raise LayoutError(
-                f"coverage_goal={cfg.coverage_goal} is out of reach: the robot can sweep about "
+                f"coverage_goal={cfg.coverage_goal} is out of reach: the robot can sweep "
                 f"{achievable} of {self.working_area} working px (needs {target})"
             )
 
@@ -152,11 +188,13 @@ def make_layout(cfg: SweepConfig, rng: np.random.Generator | None) -> Layout:
         layout = Layout(cfg.obstacle_grid, cfg)
         layout.check_goal(cfg)
         return layout
-    assert rng is not None
+    if rng is None:
+        raise ValueError("a random layout needs a random generator")
     last: LayoutError | None = None
     for _ in range(cfg.max_layout_attempts):
         try:
-            layout = Layout(random_obstacles(rng, cfg), cfg)
+            grid, rects = random_obstacles(rng, cfg)
+            layout = Layout(grid, cfg, rects)
             frac = layout.working_area / cfg.field_size**2
             if frac < cfg.min_working_fraction:
                 raise LayoutError(

@@ -8,9 +8,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sweep_env import geometry
+from sweep_env.dynamics import SWEPT
 
 if TYPE_CHECKING:
+    from sweep_env.config import SweepConfig
+    from sweep_env.dynamics import Field
     from sweep_env.env import SweepFieldEnv
+    from sweep_env.layout import Layout
 
 BORDER = 4  # px of wall drawn around the field
 COLORS = {
@@ -24,9 +28,11 @@ COLORS = {
 RAY_COLORS = ((60, 170, 80), (240, 160, 30), (220, 30, 30))  # none, far, close
 
 
-def _base_image(env: SweepFieldEnv) -> np.ndarray:
-    """The static part of the frame for the current layout (cached on the layout)."""
-    lay = env.layout
+ROBOT_COLORS = ((210, 60, 50), (40, 120, 200), (60, 160, 70), (230, 150, 30), (150, 80, 180), (90, 90, 90))
+
+
+def _base_image(lay: Layout) -> np.ndarray:
+    """The static part of the frame for a layout (cached on the layout)."""
     cached = getattr(lay, "_render_base", None)
     if cached is not None:
         return cached
@@ -41,32 +47,40 @@ def _base_image(env: SweepFieldEnv) -> np.ndarray:
     return img
 
 
-def draw_frame(env: SweepFieldEnv) -> np.ndarray:
-    """RGB frame (H, W, 3) uint8: obstacles, unswept/swept working field, unreachable area, robot, rays."""
-    lay = env.layout
-    cfg = env.config
-    img = _base_image(env).copy()
+def draw_field(
+    field: Field, cfg: SweepConfig, robot_colors: tuple[tuple[int, int, int], ...] | None = None
+) -> np.ndarray:
+    """RGB frame (H, W, 3) uint8: obstacles, unswept/swept working field, unreachable area, robots, rays.
+
+    Robot i is drawn in ``robot_colors[i]`` (default: the single robot's red),
+    with its three sensor rays coloured by their noise-free reading.
+    """
+    lay = field.layout
+    img = _base_image(lay).copy()
     p, b = lay.pad, BORDER
     off = p - b  # padded index -> image index
     sl = (slice(off, lay.shape[0] - off), slice(off, lay.shape[1] - off))
-    img[env._state.reshape(lay.shape)[sl] == 2] = COLORS["swept"]
-
-    row, col = divmod(env._cell, lay.stride)
+    img[field.state.reshape(lay.shape)[sl] == SWEPT] = COLORS["swept"]
     r = cfg.robot_radius
-    h = env.heading
-    # Sensor rays, coloured by their noise-free reading, out to the first blocked cell.
-    for k in (h, (h + 2) % 8, (h - 2) % 8):
-        dx, dy = geometry.HEADING_DIRS[k]
-        scale = geometry.SQRT2 if dx and dy else 1.0
-        steps = round(float(lay.distances[env._cell, k]) / scale + 0.5) + round(r / scale)  # to the edge
-        reach = min(steps, int((cfg.far_range + r) / scale) + 1)
-        t = np.arange(reach)
-        img[row + dy * t - off, col + dx * t - off] = RAY_COLORS[int(lay.readings[env._cell, k])]
-    ys, xs = np.divmod(lay.footprint + env._cell, lay.stride)
-    img[ys - off, xs - off] = COLORS["robot"]
-    dx, dy = geometry.HEADING_DIRS[h]
-    t = np.arange(r + 1)
-    img[row + dy * t - off, col + dx * t - off] = COLORS["heading"]
+    colors = robot_colors or (COLORS["robot"],)
+    for i in range(field.n):
+        cell, h = field.cell[i], field.heading[i]
+        row, col = divmod(cell, lay.stride)
+        # Sensor rays, coloured by their noise-free reading, out to the first blocked cell.
+        for k, d in zip(field.sensor_steps(i), (h, (h + 2) % 8, (h - 2) % 8), strict=True):
+            dx, dy = geometry.HEADING_DIRS[d]
+            scale = geometry.step_scale(d)
+            dist = field.distance(k, d)
+            reading = 2 if dist < cfg.close_range else 1 if dist < cfg.far_range else 0
+            steps = k + round(r / scale) if cfg.sensor_model == "band" else k  # from the centre to the obstacle
+            reach = min(steps, int((cfg.far_range + r) / scale) + 1)
+            t = np.arange(reach)
+            img[row + dy * t - off, col + dx * t - off] = RAY_COLORS[reading]
+        ys, xs = np.divmod(lay.footprint + cell, lay.stride)
+        img[ys - off, xs - off] = colors[i % len(colors)]
+        dx, dy = geometry.HEADING_DIRS[h]
+        t = np.arange(r + 1)
+        img[row + dy * t - off, col + dx * t - off] = COLORS["heading"]
 
     hgt, wid = img.shape[:2]
     if hgt % 2 or wid % 2:  # video encoders want even sizes
@@ -75,6 +89,11 @@ def draw_frame(env: SweepFieldEnv) -> np.ndarray:
     if s > 1:
         img = np.repeat(np.repeat(img, s, axis=0), s, axis=1)
     return img
+
+
+def draw_frame(env: SweepFieldEnv) -> np.ndarray:
+    """The frame of a single-robot env: :func:`draw_field` of its field."""
+    return draw_field(env.field, env.config)
 
 
 def save_png(frame: np.ndarray, path: str) -> None:

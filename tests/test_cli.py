@@ -28,8 +28,10 @@ def test_train_writes_files_and_resumes_exactly(tmp_path, capsys):
     assert main(["train", "--episodes", "3", "--out", str(b), "--no-progress", *ENV]) == 0
     assert main(["train", "--episodes", "6", "--out", str(b), "--no-progress", "--resume", *ENV]) == 0
     ra, rb = rows(a / "episodes.csv"), rows(b / "episodes.csv")
-    assert ra[0] == ["episode", "steps", "return", "coverage", "n_macros", "max_macro_length", "seconds"]
-    assert [r[:6] for r in ra] == [r[:6] for r in rb] and len(ra) == 7
+    header = ["episode", "steps", "applications", "return", "coverage", "n_macros", "max_macro_length", "seconds"]
+    assert ra[0] == header
+    assert [r[:7] for r in ra] == [r[:7] for r in rb] and len(ra) == 7
+    assert all(0 < int(r[2]) < int(r[1]) for r in ra[1:])  # LCRS: fewer eq. (19) updates than steps
     assert (a / "learning_curve.png").stat().st_size > 1000
     assert LCRSAgent.load(a / "agent.json").episodes == 6
     out = capsys.readouterr().out

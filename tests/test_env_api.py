@@ -40,7 +40,10 @@ def test_step_returns_plain_python_types():
     obs, reward, term, trunc, info = env.step(np.int64(0))
     assert type(obs) is int and type(reward) is float and type(term) is bool and type(trunc) is bool
     assert type(info["coverage"]) is float and type(info["collided"]) is bool and type(info["heading"]) is int
-    assert all(type(v) is float for v in info["distances"] + info["position"])
+    assert type(info["gain_cells"]) is int and type(info["gain_max"]) is int
+    # Arrays, not tuples, so that vector envs stack them.
+    assert info["position"].shape == (2,) and info["distances"].shape == (3,)
+    assert info["position"].dtype == info["distances"].dtype == np.float64
 
 
 def test_registration_is_idempotent_and_works_without_import():
@@ -67,10 +70,10 @@ def test_make_vec(mode):
 def rollout(env: gym.Env, seed: int, n: int):
     obs, info = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    out = [(obs, info["position"], info["heading"])]
+    out = [(obs, tuple(info["position"]), info["heading"])]
     for a in rng.integers(0, 3, size=n):
         obs, r, term, trunc, info = env.step(int(a))
-        out.append((obs, r, term, info["position"], info["coverage"], info["distances"]))
+        out.append((obs, r, term, tuple(info["position"]), info["coverage"], tuple(info["distances"])))
         if term or trunc:
             obs, info = env.reset()
     return out
@@ -98,7 +101,8 @@ def test_properties_under_random_actions(seed):
         assert -1.0 <= r <= 1.0
         assert info["coverage"] >= cov
         gain_cells = round(info["coverage_gain"] * lay.working_area)
-        assert r == pytest.approx(2 * gain_cells / env.gain_max - 1)
+        assert gain_cells == info["gain_cells"]
+        assert r == 2 * gain_cells / info["gain_max"] - 1
         assert info["coverage"] == pytest.approx(cov + info["coverage_gain"])
         cov = info["coverage"]
         # The footprint never overlaps an obstacle or wall.
@@ -133,7 +137,7 @@ def test_hide_swept_flag():
     env = HideSweptFlag(gym.make("SweepField-v0", **SMALL))
     assert env.observation_space == gym.spaces.Discrete(27)
     obs, _ = env.reset(seed=0)
-    raw = env.unwrapped._observe(0, False)[0]
+    raw = env.unwrapped._observe(0, 190, False)[0]
     assert obs == raw // 2 and 0 <= obs < 27
     with pytest.raises(ValueError, match="Discrete\\(54\\)"):
         HideSweptFlag(gym.make("CartPole-v1"))
@@ -215,15 +219,15 @@ def test_noise_draws_from_np_random():
     clean = SweepFieldEnv(**SMALL, layout_seed=1)
     _, i1 = noisy.reset(seed=0)
     _, i2 = clean.reset(seed=0)
-    assert i1["distances"] != i2["distances"]
+    assert (i1["distances"] != i2["distances"]).all()
     flip = SweepFieldEnv(**SMALL, swept_flip_prob=1.0, layout_seed=1)
     o3, i3 = flip.reset(seed=0)
     assert decode_obs(o3).alpha == 1 - int(i3["front_swept"] >= 1.0)
     moving = SweepFieldEnv(**SMALL, motion_noise=(2.0, 10.0), layout_seed=1)
     moving.reset(seed=0)
     _, _, _, _, info = moving.step(0)
-    assert info["collided"] or info["position"] != (100.5, 100.5)
-    assert info["position"] != (110.5, 100.5)
+    assert info["collided"] or tuple(info["position"]) != (100.5, 100.5)
+    assert tuple(info["position"]) != (110.5, 100.5)
 
 
 BAD_ARGS = [
@@ -234,9 +238,12 @@ BAD_ARGS = [
     ("obstacle_size", (40, 20), "obstacle_size\\[1\\] must be an integer \\[40, 400\\]"),
     ("obstacle_size", 5, "obstacle_size must be a pair"),
     ("robot_radius", 0, "robot_radius must be an integer \\[1, 100\\]"),
-    ("step_length", 0, "step_length must be a finite number in \\[1.0, 20.0\\]"),
+    ("step_length", 0, "step_length must be an integer \\[1, 20\\]"),
     ("step_length", 25, "step_length"),
+    ("step_length", 10.5, "step_length must be an integer"),
     ("step_length", float("nan"), "step_length"),
+    ("front_field", "ahead", "front_field must be one of 'crescent', 'footprint', 'strip'"),
+    ("sensor_model", None, "sensor_model must be one of 'band', 'ray'"),
     ("start_heading", 8, "start_heading must be an integer \\[0, 7\\]"),
     ("close_range", 0, "close_range"),
     ("far_range", 10, "far_range must be a finite number > 20.0"),

@@ -1,14 +1,16 @@
-"""Geometry by hand: sensors, collisions, Delta S_max, rewards, termination, S'_t and alpha."""
+"""Geometry by hand: moves, Delta S_max, rewards, sensors, collisions, termination, S'_t and alpha."""
 
 from __future__ import annotations
 
 import math
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import sweep_env
-from sweep_env import FORWARD, ROTATE_LEFT, SweepFieldEnv, decode_obs
+from sweep_env import FORWARD, ROTATE_LEFT, ROTATE_RIGHT, SweepFieldEnv, decode_obs
+from sweep_env.geometry import HEADING_DIRS, lattice_moves
 from sweep_env.sensors import CLOSE, FAR, NONE
 
 
@@ -26,27 +28,77 @@ def field(rows: list[str]) -> str:
     return "\n".join(rows)
 
 
+OPEN = field(["." * 20] * 20)  # 200 x 200 px, no obstacles
+
+
 def open_env(**kw) -> SweepFieldEnv:
-    env = SweepFieldEnv(layout=field(["." * 20] * 20), **kw)
+    env = SweepFieldEnv(layout=OPEN, **kw)
     env.reset(seed=0)
     return env
 
 
-def test_footprint_and_crescent_sizes_match_brute_force():
+def turn_to(env: SweepFieldEnv, heading: int) -> None:
+    while env.field.heading[0] != heading:
+        env.step(ROTATE_LEFT)
+
+
+def test_moves_footprint_and_gain_max_match_brute_force():
+    assert lattice_moves(10)[:2] == ((10, 0), (7, -7))
+    assert lattice_moves(20)[:2] == ((20, 0), (14, -14))
     env = open_env()
     assert len(env.layout.footprint) == len(disk(0, 0)) == 317
-    shifts = [(10, 0), (7, 7), (7, 8), (8, 7), (8, 8)]
-    sizes = [len(disk(sx, sy) - disk(0, 0)) for sx, sy in shifts]
-    assert sizes == [190, 193, 205, 205, 216]
-    assert env.gain_max == max(sizes) == 216  # Delta S_max of eq. (3), in cells
+    axis, diag = len(disk(10, 0) - disk(0, 0)), len(disk(7, 7) - disk(0, 0))
+    assert (axis, diag) == (190, 193)
+    assert env.gain_max == (axis, diag) * 4  # Delta S_max of eq. (3), per heading, in cells
+
+
+@pytest.mark.parametrize("heading", range(8))
+def test_a_fresh_forward_move_earns_one_in_every_heading_from_any_position(heading):
+    """Eq. (3): a move that overlaps nothing swept earns 1, whatever the heading or position."""
+    rng = np.random.default_rng(heading)
+    for _ in range(6):
+        env = SweepFieldEnv(layout=field(["." * 40] * 40), start_heading=heading)
+        env.reset(seed=0)
+        # Wander to a random reachable position (the moves keep the centre on the lattice), then
+        # clear the swept map so the move ahead is on fresh ground.
+        for a in rng.integers(0, 3, size=int(rng.integers(0, 60))):
+            env.step(int(a))
+        turn_to(env, heading)
+        dx, dy = HEADING_DIRS[heading]
+        x, y = env.field.x[0], env.field.y[0]
+        assert x % 1 == 0.5 and y % 1 == 0.5  # on a cell centre
+        env.field.state[env.field.state == 2] = 1
+        env.field.sweep(env.field.cell[0])  # only the footprint where the robot stands is swept
+        _, reward, _, _, info = env.step(FORWARD)
+        if info["collided"]:
+            assert reward == -1.0
+            continue
+        move = lattice_moves(10)[heading]
+        assert tuple(info["position"]) == (x + move[0], y + move[1])
+        assert info["gain_cells"] == info["gain_max"] == env.gain_max[heading]
+        assert reward == 1.0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_rewards_stay_in_range_without_clamping(seed):
+    env = SweepFieldEnv(field_size=200, n_obstacles=4, obstacle_size=(15, 40))
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    for a in rng.integers(0, 3, size=3000):
+        _, reward, term, _, info = env.step(int(a))
+        assert info["gain_cells"] <= info["gain_max"]
+        assert reward == 2 * info["gain_cells"] / info["gain_max"] - 1  # eq. (3) from info, exactly
+        assert -1.0 <= reward <= 1.0
+        if term:
+            break
 
 
 def test_distances_to_walls_in_open_field():
     env = open_env()
     obs, info = env.reset(seed=0)
-    assert info["position"] == (100.5, 100.5)
+    assert tuple(info["position"]) == (100.5, 100.5)
     # Start cell (100, 100); first wall cell east at column 200: (100 - 0.5) - radius 10.
-    assert info["distances"] == (89.5, 90.5, 89.5)  # front east, left north, right south
+    assert tuple(info["distances"]) == (89.5, 90.5, 89.5)  # front east, left north, right south
     assert decode_obs(obs)[:3] == (NONE, NONE, NONE)
 
 
@@ -74,8 +126,8 @@ def test_diagonal_sensor_sees_the_robots_band():
     # First NE lattice step at which the footprint would touch the obstacle, by brute force.
     k = next(k for k in range(1, 60) if footprint_hits(100 + k, 100 - k, 130, 139, 70, 79))
     assert k == 21
-    assert info["distances"][0] == pytest.approx((k - 0.5) * math.sqrt(2), abs=1e-4)
-    assert decode_obs(env._observe(0, False)[0]).front == FAR
+    assert info["distances"][0] == pytest.approx((k - 0.5) * math.sqrt(2))
+    assert decode_obs(env._observe(0, 190, False)[0]).front == FAR
 
 
 def test_obstacle_beside_the_centre_line_is_seen_in_front():
@@ -88,37 +140,83 @@ def test_obstacle_beside_the_centre_line_is_seen_in_front():
     assert info["distances"][0] < 30
 
 
+def test_centre_ray_sensor_misses_what_the_band_sees():
+    rows = ["." * 20 for _ in range(20)]
+    rows[9] = "." * 13 + "#" + "." * 6  # off the centre line
+    band = SweepFieldEnv(layout=field(rows))
+    ray = SweepFieldEnv(layout=field(rows), sensor_model="ray")
+    _, ib = band.reset(seed=0)
+    _, ir = ray.reset(seed=0)
+    assert ib["distances"][0] < 30
+    assert ir["distances"][0] == pytest.approx(89.5)  # the centre line reaches the east wall
+    # On the centre line, the ray reading is the distance from the robot's edge to the obstacle cell.
+    rows[10] = "." * 15 + "#" + "." * 4  # cells 150-159 on row 100: edge at 110.5, obstacle at 150
+    _, ir = SweepFieldEnv(layout=field(rows), sensor_model="ray").reset(seed=0)
+    assert ir["distances"][0] == pytest.approx(150 - 100.5 - 10)
+
+
 def test_collision_with_wall_leaves_robot_in_place():
     env = open_env()
     for _ in range(8):  # columns 110 .. 180; column 189 is the last free centre
         _, reward, _, _, info = env.step(FORWARD)
         assert not info["collided"]
-    assert info["position"] == (180.5, 100.5)
+    assert tuple(info["position"]) == (180.5, 100.5)
     assert info["distances"][0] == 9.5
-    assert decode_obs(env._observe(0, False)[0]).front == CLOSE
+    assert decode_obs(env._observe(0, 190, False)[0]).front == CLOSE
     cov = info["coverage"]
     _, reward, _, _, info = env.step(FORWARD)
-    assert info["collided"] and info["position"] == (180.5, 100.5)
+    assert info["collided"] and tuple(info["position"]) == (180.5, 100.5)
     assert reward == -1.0 and info["coverage"] == cov and info["coverage_gain"] == 0.0
+
+
+def wall_or_obstacle_ahead(heading: int, obstacle: bool) -> SweepFieldEnv:
+    """An env whose robot faces, ``heading``-wards, a wall or an obstacle its next forward move would hit."""
+    grid = np.zeros((200, 200), dtype=bool)
+    if obstacle:  # one pixel just inside the footprint after the move
+        (mx, my), (dx, dy) = lattice_moves(10)[heading], HEADING_DIRS[heading]
+        reach = 7 if dx and dy else 10
+        grid[100 + my + reach * dy, 100 + mx + reach * dx] = True
+    env = SweepFieldEnv(layout=grid, layout_cell_size=1, start_heading=heading)
+    env.reset(seed=0)
+    if not obstacle:  # drive to the wall
+        while not env.step(FORWARD)[4]["collided"]:
+            pass
+    return env
+
+
+@pytest.mark.parametrize("obstacle", [True, False], ids=["obstacle", "wall"])
+@pytest.mark.parametrize("heading", range(8))
+def test_alpha_is_one_facing_a_blocked_move(heading, obstacle):
+    """A blocked forward move sweeps nothing: its front field counts as swept, S'_t = 1, alpha = 1."""
+    env = wall_or_obstacle_ahead(heading, obstacle)
+    obs, info = env._observe(0, 190, False)
+    assert info["front_swept"] == 1.0 and decode_obs(obs).alpha == 1
+    cov = info["coverage"]
+    obs, reward, _, _, info = env.step(FORWARD)  # really blocked
+    assert info["collided"] and reward == -1.0 and info["coverage"] == cov
+    assert info["front_swept"] == 1.0 and decode_obs(obs).alpha == 1
 
 
 def test_rewards_fresh_partial_and_fully_swept():
     env = open_env()
     w = env.layout.working_area
     _, r1, _, _, i1 = env.step(FORWARD)  # fresh field: the whole axis crescent
-    assert r1 == pytest.approx(2 * 190 / 216 - 1)
-    assert i1["coverage_gain"] == pytest.approx(190 / w)
+    assert r1 == 1.0 and i1["coverage_gain"] == pytest.approx(190 / w)
     env.step(ROTATE_LEFT)
     _, r_rot, _, _, _ = env.step(ROTATE_LEFT)
     assert r_rot == -1.0  # a rotation sweeps nothing
     _, r2, _, _, _ = env.step(FORWARD)  # north from (110, 100): partly over the start footprint
     gain = len(disk(110, 90) - disk(100, 100) - disk(110, 100))
     assert 0 < gain < 190
-    assert r2 == pytest.approx(2 * gain / 216 - 1)
+    assert r2 == pytest.approx(2 * gain / 190 - 1)
+    env.step(ROTATE_RIGHT)  # north-east, from (110, 90) to (117, 83): partly fresh
+    _, r3, _, _, _ = env.step(FORWARD)
+    gain3 = len(disk(117, 83) - disk(100, 100) - disk(110, 100) - disk(110, 90))
+    assert r3 == pytest.approx(2 * gain3 / 193 - 1)
     for _ in range(4):
-        env.step(ROTATE_LEFT)  # face south
-    _, r3, _, _, i3 = env.step(FORWARD)  # back onto swept cells
-    assert r3 == -1.0 and i3["coverage_gain"] == 0.0
+        env.step(ROTATE_LEFT)  # face south-west
+    _, r4, _, _, i4 = env.step(FORWARD)  # back onto swept cells
+    assert r4 == -1.0 and i4["coverage_gain"] == 0.0
 
 
 def test_coverage_starts_with_the_start_footprint():
@@ -126,12 +224,12 @@ def test_coverage_starts_with_the_start_footprint():
     _, info = env.reset(seed=0)
     assert info["coverage"] == pytest.approx(317 / env.layout.working_area)
     target = math.ceil(0.8 * env.layout.working_area)
-    assert info["lower_bound_steps"] == math.ceil((target - 317) / 216)
+    assert info["lower_bound_steps"] == math.ceil((target - 317) / 193)
 
 
 @pytest.mark.parametrize("extra", [0, 1])
 def test_termination_exactly_at_goal(extra):
-    base = SweepFieldEnv(layout=field(["." * 20] * 20))
+    base = SweepFieldEnv(layout=OPEN)
     w = base.layout.working_area
     goal = (317 + 190 + extra) / w  # reached after one forward step (extra=0) or two (extra=1)
     env = open_env(coverage_goal=goal)
@@ -162,6 +260,33 @@ def test_front_swept_and_alpha(theta):
     assert decode_obs(obs).alpha == int(f >= th)
 
 
+def test_front_field_readings_by_brute_force():
+    """The three readings of 'the field where the agent would sweep when it moves forward'."""
+    swept = disk(100, 100) | disk(110, 100)
+    footprint = disk(110, 90)
+    # 'strip': the band the footprint covers moving north 1..60 cells, beyond the current footprint.
+    strip = set().union(*(disk(110, 100 - k) for k in range(1, 61))) - disk(110, 100)
+    for mode, cells in (("crescent", footprint - disk(110, 100)), ("footprint", footprint), ("strip", strip)):
+        env = open_env(front_field=mode)
+        env.step(FORWARD)
+        env.step(ROTATE_LEFT)
+        _, _, _, _, info = env.step(ROTATE_LEFT)
+        assert info["front_swept"] == pytest.approx(len(cells & swept) / len(cells)), mode
+
+
+def test_strip_ends_at_the_first_obstacle():
+    rows = ["." * 20 for _ in range(20)]
+    rows[10] = "." * 13 + "#" + "." * 6  # cells 130-139 on the centre row: the band meets it after k = 20 steps
+    env = SweepFieldEnv(layout=field(rows), front_field="strip")
+    _, info = env.reset(seed=0)
+    strip = set().union(*(disk(100 + k, 100) for k in range(1, 20))) - disk(100, 100)
+    assert info["front_swept"] == 0.0
+    env.field.state[env.field.state == 2] = 1  # nothing swept but: mark one strip cell swept
+    x, y = max(strip)
+    env.field.state[env.layout.flat(y + env.layout.pad, x + env.layout.pad)] = 2
+    assert env.front_swept() == pytest.approx(1 / len(strip))
+
+
 def test_front_swept_is_one_over_swept_cells_and_zero_over_fresh():
     env = open_env()
     _, info = env.reset(seed=0)
@@ -173,15 +298,16 @@ def test_front_swept_is_one_over_swept_cells_and_zero_over_fresh():
     assert info["front_swept"] == 1.0 and decode_obs(obs).alpha == 1
 
 
-def test_front_field_outside_working_area_counts_as_swept():
-    env = open_env()
-    for _ in range(8):
-        env.step(FORWARD)
-    obs, info = env._observe(0, False)  # facing the wall: the crescent beyond is partly wall
+def test_motion_noise_decides_alpha_on_the_noise_free_move():
+    env = SweepFieldEnv(layout=OPEN, motion_noise=(2.0, 10.0))
+    env.reset(seed=0)
+    for _ in range(3):
+        _, _, _, _, info = env.step(FORWARD)
+    assert info["position"][0] % 1 != 0.5 or info["position"][1] % 1 != 0.5  # off the lattice now
     assert 0.0 <= info["front_swept"] <= 1.0
 
 
 def test_gym_make_passes_kwargs():
-    env = gym.make("SweepField-v0", layout=field(["." * 20] * 20), theta=0.5)
+    env = gym.make("SweepField-v0", layout=OPEN, theta=0.5)
     assert env.unwrapped.config.theta == 0.5 and env.unwrapped.config.field_size == 200
     assert env.spec.max_episode_steps == sweep_env.MAX_EPISODE_STEPS

@@ -157,6 +157,91 @@ def test_generation_conditions_14_to_16():
     assert generate(ms, hist2, cfg, random.Random(0)) is None  # the same m3 again is a duplicate
 
 
+def test_condition_15_alone_blocks_generation():
+    cfg = LCRSConfig(c1=4.0, c2=4.0)
+    ms = MacroSet(3, 2, max_length=8)
+    m1, m2 = ms.primitive(0, 0), ms.primitive(1, 0)
+    hist = [Experience(m1, 1, 3.0), Experience(m2, 1, 3.0), Experience(ms.primitive(2, 0), 1, 0.0)]
+    m1.q, m2.q = 1.0, 1.8  # Q(m3) = 5.7: (14) 5.7 > 5.0 holds, (15) 5.7 > 5.8 fails
+    assert estimate_pairs(hist, GAMMA)[(m1.id, m2.id)].q3 == pytest.approx(5.7)
+    assert generate(ms, hist, cfg, random.Random(0)) is None
+    assert m1.children == {} and len(ms) == 6 and m1.length == 1
+    m2.q = 1.6  # now both hold
+    assert generate(ms, hist, cfg, random.Random(0)) == "combined"
+
+
+def test_pairs_with_the_same_state_are_skipped():
+    cfg = LCRSConfig(c1=0.1, c2=0.1)
+    ms = MacroSet(2, 2, max_length=8)
+    m1, m2 = ms.primitive(0, 0), ms.primitive(0, 1)  # s1 = s2 = 0
+    hist = [Experience(m1, 1, 3.0), Experience(m2, 1, 3.0), Experience(ms.primitive(1, 0), 1, 0.0)]
+    assert estimate_pairs(hist, GAMMA)[(m1.id, m2.id)].q3 > 1.0  # (14) and (15) would hold
+    assert generate(ms, hist, cfg, random.Random(0)) is None
+    assert m1.children == {} and len(ms) == 4
+
+
+def test_already_a_child_adds_m3_as_the_paper_says():
+    """(16) fails when m2 is already m1's child at s2: m3 = ((s1, a1), {m2}) joins M(s1)."""
+    ms = MacroSet(3, 2, max_length=8)
+    m1, m2, mx = ms.primitive(0, 0), ms.primitive(1, 0), ms.primitive(2, 0)
+    assert ms.combine_or_add(m1, m2, 0.0) == "combined"
+    assert ms.combine_or_add(m1, m2, 0.0) == "rejected: duplicate"  # m1 = ((0, 0), {m2}) exactly
+    assert ms.combine_or_add(m1, mx, 0.0) == "combined"  # now m1 = ((0, 0), {m2, mx})
+    assert ms.combine_or_add(m1, m2, 2.5) == "added"
+    m3 = ms.macros[-1]
+    assert (m3.state, m3.action, m3.children, m3.q) == (0, 0, {1: m2}, 2.5) and m3 in ms.candidates(0)
+    assert ms.combine_or_add(m1, m2, 2.5) == "rejected: duplicate"  # m3 itself now
+
+
+def test_truncation_bootstraps_from_the_macro_drawn_in_the_last_state():
+    agent = LCRSAgent(2, 1, LCRSConfig(macros=False, max_repeats=0), seed=0)
+    m0, m1 = agent.macros.primitive(0, 0), agent.macros.primitive(1, 0)
+    m1.q = 2.0
+
+    class Truncating(ScriptedEnv):
+        def step(self, action):
+            obs, r, _, _, info = super().step(action)
+            return obs, r, False, self.t >= 1, info
+
+    run_episode(Truncating([0, 1], [0.5]), agent)
+    # The step from state 0 ends in state 1 at the time limit: target 0.5 + gamma * Q(m1), not 0.5.
+    assert m0.q == pytest.approx(0.1 * (0.5 + GAMMA * 2.0))
+    assert m1.q == 2.0  # drawn for the bootstrap, not applied
+    terminal = LCRSAgent(2, 1, LCRSConfig(macros=False, max_repeats=0), seed=0)
+    terminal.macros.primitive(1, 0).q = 2.0
+    run_episode(ScriptedEnv([0, 1], [0.5]), terminal)
+    assert terminal.macros.primitive(0, 0).q == pytest.approx(0.1 * 0.5)  # terminal: no bootstrap
+
+
+def test_generation_runs_every_n_macro_time_steps_and_never_between(monkeypatch):
+    import lcrs_agent.agent as agent_mod
+
+    calls: list[int] = []
+
+    def spy(macros, history, cfg, rng):
+        calls.append(agent.u)
+        return None
+
+    monkeypatch.setattr(agent_mod, "generate", spy)
+    env, agent = make_variant("lcrs", seed=0, agent_config={"history_size": 7}, **SMALL)
+    train(env, agent, 3, seed=0)
+    assert agent.u > 30
+    assert calls == list(range(7, agent.u + 1, 7))
+
+
+@pytest.mark.parametrize("variant", ["sarsa", "sarsa_s"])
+def test_variants_without_macros_are_per_step_sarsa(variant):
+    env, agent = make_variant(variant, seed=0, field_size=120, n_obstacles=2, obstacle_size=(15, 25), layout_seed=0)
+    assert agent.config.max_repeats == 0
+    records = train(env, agent, 200, seed=0)
+    assert agent.max_macro_length == 1 and agent.n_macros == agent.n_states * 3
+    assert all(r.applications == r.steps for r in records)  # one eq. (19) update per step
+    # The Step 3 ablation: repeating a rule while the state stays the same makes fewer, longer applications.
+    env, agent = make_variant(variant, seed=0, agent_config={"max_repeats": 2}, **{**SMALL, "layout_seed": 0})
+    records = train(env, agent, 5, seed=0)
+    assert agent.config.max_repeats == 2 and all(r.applications < r.steps for r in records)
+
+
 def test_lmax_and_cycles_are_rejected():
     ms = MacroSet(5, 1, max_length=3)
     a, b, c, d = (ms.primitive(s, 0) for s in range(4))

@@ -25,7 +25,7 @@ from baselines.experiments.protocol import TrialRecord, run_trial
 from baselines.experiments.registry import entry
 from lcrs_agent.checkpoint import write_json
 
-RESULT_VERSION = 1  # bump when a code change alters what a run produces
+RESULT_VERSION = 2  # bump when a code change alters what a run produces (2: the fidelity fixes of issue 8)
 
 
 @dataclass(frozen=True)

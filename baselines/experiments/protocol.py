@@ -19,8 +19,10 @@ import numpy as np
 
 import sweep_env
 from baselines.experiments.registry import entry
-from lcrs_agent.runner import Policy, episode_seed, run_episode
+from lcrs_agent.runner import EpisodeResult, Policy, episode_seed, run_episode
 
+CURVE_EVERY = 100  # steps between the points of a coverage curve
+CURVE_EPISODES = 20  # learning episodes, the last ones of a run, whose coverage curves are kept
 VIDEO_MAX_STEPS = 20_000  # a looping policy's video is cut here
 VIDEO_EVERY = 10  # frames: one per 10 steps
 EVAL_SEED_OFFSET = 1_000_000  # frozen evaluation episodes use other reset seeds than learning
@@ -48,15 +50,30 @@ class TrialRecord:
         return asdict(self)
 
 
-def _episode(res: Any) -> dict[str, Any]:
-    """An EpisodeResult or EpisodeRecord as plain data."""
-    return {
+def _episode(res: EpisodeResult, curve: bool) -> dict[str, Any]:
+    """An EpisodeResult (or LCRS EpisodeRecord) as plain data; the coverage curve only if ``curve``."""
+    out = {
         "steps": res.steps,
         "ret": res.ret,
         "terminated": res.terminated,
         "coverage": res.coverage,
         "coverage_steps": {f"{k:.2f}": v for k, v in res.coverage_steps.items()},
+        "forward": res.forward,
+        "path_px": None if res.path_px is None else round(res.path_px, 2),
+        "rotations": res.rotations,
+        "blocked": res.blocked,
+        "overlap": None if res.overlap is None else round(res.overlap, 5),
     }
+    if hasattr(res, "applications"):
+        out["applications"] = res.applications
+    if curve and res.curve is not None:
+        out["curve"] = [round(c, 5) for c in res.curve]
+    return out
+
+
+def _episodes(results: list[EpisodeResult], curves_from: int) -> list[dict[str, Any]]:
+    """Plain data of every episode, with coverage curves for those from index ``curves_from`` on."""
+    return [_episode(r, i >= curves_from) for i, r in enumerate(results)]
 
 
 def trial_env_kwargs(env_kwargs: dict[str, Any], trial: int) -> dict[str, Any]:
@@ -115,25 +132,30 @@ def run_trial(
         from lcrs_agent import evaluate, make_variant, make_variant_env, train
 
         env, policy = make_variant(spec.target, seed=seed, **kwargs)
-        results = train(env, policy, episodes, seed=seed)
-        evals = evaluate(env, policy, eval_episodes, seed=eval_seed)
+        results = train(env, policy, episodes, seed=seed, curve_every=CURVE_EVERY)
+        evals = evaluate(env, policy, eval_episodes, seed=eval_seed, curve_every=CURVE_EVERY)
         policy.learning = False
         make_video_env = partial(make_variant_env, spec.target, **video_kwargs)
     elif spec.kind == "fixed":
         env = gym.make(sweep_env.ENV_ID, **kwargs)
         policy = spec.target(seed)
-        results = [run_episode(env, policy, seed=episode_seed(seed, e)) for e in range(episodes)]
+        results = [
+            run_episode(env, policy, seed=episode_seed(seed, e), curve_every=CURVE_EVERY) for e in range(episodes)
+        ]
         make_video_env = partial(gym.make, sweep_env.ENV_ID, **video_kwargs)
     elif spec.kind == "sb3":
         from baselines.sb3 import SB3Agent, seed_everything
 
         if not budget_steps:
             raise ValueError(f"{agent} needs budget_steps (the LCRS run's steps in the same trial)")
-        policy = SB3Agent(spec.target, gym.make(sweep_env.ENV_ID, **kwargs), seed=seed)
+        policy = SB3Agent(spec.target, gym.make(sweep_env.ENV_ID, **kwargs), seed=seed, curve_every=CURVE_EVERY)
         results = policy.learn(int(budget_steps))
         seed_everything(eval_seed)  # SB3's predict draws from the global RNGs
         eval_env = gym.make(sweep_env.ENV_ID, **kwargs)
-        evals = [run_episode(eval_env, policy, seed=episode_seed(eval_seed, e)) for e in range(eval_episodes)]
+        evals = [
+            run_episode(eval_env, policy, seed=episode_seed(eval_seed, e), curve_every=CURVE_EVERY)
+            for e in range(eval_episodes)
+        ]
         make_video_env = partial(gym.make, sweep_env.ENV_ID, **video_kwargs)
     else:  # pragma: no cover - the registry holds only these kinds
         raise ValueError(f"unknown agent kind {spec.kind!r}")
@@ -145,8 +167,8 @@ def run_trial(
         trial=trial,
         layout_seed=kwargs.get("layout_seed"),
         seed=seed,
-        episodes=[_episode(r) for r in results],
-        eval_episodes=[_episode(r) for r in evals],
+        episodes=_episodes(results, len(results) - CURVE_EPISODES),
+        eval_episodes=_episodes(evals, 0),
         lower_bound_steps=lower,
         budget_steps=int(policy.model.num_timesteps) if spec.kind == "sb3" else sum(r.steps for r in results),
         seconds=time.perf_counter() - t0,
