@@ -22,7 +22,7 @@ from pathlib import Path
 
 from baselines.experiments.compare import compare_specs, write_outputs
 from baselines.experiments.jobs import Executor, execute
-from baselines.experiments.plan import FULL, QUICK
+from baselines.experiments.plan import FULL, QUICK, STAGES
 from baselines.experiments.registry import REGISTRY
 from baselines.experiments.report import build_report
 from baselines.experiments.reproduce import reproduce
@@ -53,9 +53,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     r.add_argument("--ray", default=None, metavar="ADDR", help="run on Ray: 'auto', an address, or 'local'")
     r.add_argument(
         "--stage",
-        choices=("paper", "deep", "all"),
+        choices=(*STAGES, "all"),
         default="all",
-        help="paper: LCRS, variants, heuristics; deep: DQN and PPO",
+        help="paper: LCRS, variants, heuristics (experiments 1-3); deep: DQN and PPO; "
+        "sensitivity: the open choices (experiment 4); all: every stage in that order",
     )
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--out", required=True)
@@ -68,7 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.workers < 1:
                 raise ValueError(f"--workers must be >= 1, got {args.workers}")
             out = Path(args.out)
-            stages = ("paper", "deep") if args.stage == "all" else (args.stage,)
+            stages = STAGES if args.stage == "all" else (args.stage,)
             reproduce(out, QUICK if args.quick else FULL, args.workers, args.ray, not args.no_progress, stages)
             build_report(out, out)
             print(f"wrote {out / 'REPRODUCTION.md'} and {out / 'figures'}/")

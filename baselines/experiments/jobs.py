@@ -36,6 +36,10 @@ class RunSpec:
     trial: int
     episodes: int
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    agent_kwargs: dict[str, Any] = field(default_factory=dict)
+    """LCRSConfig fields of an LCRS variant, or hyperparameters of an SB3 agent."""
+    robots: int = 1
+    """Robots sweeping the field together (the multi-robot stage); 1 is SweepField-v0."""
     eval_episodes: int = 0
     budget_from: str | None = None
     """Key of the run whose ``budget_steps`` an SB3 run trains on (the LCRS run of its trial)."""
@@ -62,6 +66,8 @@ def _job(spec: RunSpec, budget: int | None) -> tuple[dict[str, Any], dict[str, b
             spec.trial,
             spec.episodes,
             spec.env_kwargs,
+            agent_kwargs=spec.agent_kwargs,
+            robots=spec.robots,
             eval_episodes=spec.eval_episodes,
             budget_steps=budget,
             media=media,

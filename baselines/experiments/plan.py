@@ -30,6 +30,70 @@ FIG5_MARKS = tuple(round(0.05 * k, 2) for k in range(1, 17))  # 5 % ... 80 %
 
 
 @dataclass(frozen=True)
+class Reading:
+    """One reading of the choices the paper leaves open, for Experiment 4 (sensitivity).
+
+    ``env`` holds SweepField-v0 keywords for every run of the reading, ``agent``
+    LCRSConfig fields per variant. The default reading is the package's choice.
+    """
+
+    name: str
+    choice: str
+    """What the reading is, in words."""
+    env: dict[str, Any] = field(default_factory=dict)
+    agent: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+
+READINGS: dict[str, Reading] = {
+    r.name: r
+    for r in (
+        Reading(
+            "default",
+            "the package's choices: crescent front field, 10 px step, 400 px field, band sensors, "
+            "per-step sarsa and sarsa_s, max_repeats 2 for LCRS and sarsa_m",
+        ),
+        Reading(
+            "front_field=footprint",
+            "front field: the whole footprint after the move (the paper's sentence read literally)",
+            env={"front_field": "footprint"},
+        ),
+        Reading(
+            "front_field=strip",
+            "front field: the band ahead of the robot, as deep as the far sensor range (60 px)",
+            env={"front_field": "strip"},
+        ),
+        Reading("step_length=20", "forward step 20 px (= 2r) instead of 10 px (= r)", env={"step_length": 20}),
+        Reading(
+            "field_size=800",
+            "an 800 px field, 22 obstacles of 28-113 px (the same obstacle share), time limit 120k steps",
+            env={"field_size": 800, "n_obstacles": 22, "obstacle_size": (28, 113), "max_episode_steps": 120_000},
+        ),
+        Reading(
+            "sensor_model=ray",
+            "sensors read the centre ray (edge to the first obstacle on the centre line), not the swept band",
+            env={"sensor_model": "ray"},
+        ),
+        Reading(
+            "step3_sarsa",
+            "sarsa and sarsa_s repeat a rule while the state stays the same (Step 3, max_repeats 2)",
+            agent={"sarsa": {"max_repeats": 2}, "sarsa_s": {"max_repeats": 2}},
+        ),
+        Reading(
+            "max_repeats=0",
+            "LCRS and sarsa_m without Step 3 repetition (max_repeats 0)",
+            agent={"lcrs": {"max_repeats": 0}, "sarsa_m": {"max_repeats": 0}},
+        ),
+        Reading(
+            "max_repeats=8",
+            "LCRS and sarsa_m repeat a rule up to 8 times (max_repeats 8)",
+            agent={"lcrs": {"max_repeats": 8}, "sarsa_m": {"max_repeats": 8}},
+        ),
+    )
+}
+DEFAULT_READING = READINGS["default"]
+
+
+@dataclass(frozen=True)
 class Plan:
     """What a reproduction runs. ``FULL`` is the paper's protocol; ``QUICK`` a first look."""
 
@@ -42,6 +106,10 @@ class Plan:
     """SB3 budget per trial; None: the steps of the LCRS (theta = 100 %) run of the same trial."""
     env_kwargs: dict[str, Any] = field(default_factory=lambda: {"max_episode_steps": 30_000})
     """30k steps truncate only policies that never finish (the deterministic Heuristic loops for ever)."""
+    readings: tuple[str, ...] = tuple(READINGS)
+    """Experiment 4: the readings of the open choices, each run at ``sens_thetas`` with ``sens_trials`` trials."""
+    sens_trials: int = 5
+    sens_thetas: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
 
     @property
     def window(self) -> tuple[int, int]:
@@ -53,30 +121,73 @@ class Plan:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Plan:
-        return cls(**{**d, "thetas": tuple(d["thetas"])})
+        tuples = {k: tuple(d[k]) for k in ("thetas", "readings", "sens_thetas") if k in d}
+        return cls(**{**d, **tuples})
 
 
 FULL = Plan()
-QUICK = Plan(name="quick", trials=3, episodes=100, thetas=(0.0, 0.5, 1.0), deep_trials=3, deep_steps=30_000)
+QUICK = Plan(
+    name="quick",
+    trials=3,
+    episodes=100,
+    thetas=(0.0, 0.5, 1.0),
+    deep_trials=3,
+    deep_steps=30_000,
+    readings=("default", "front_field=footprint"),
+    sens_trials=3,
+    sens_thetas=(0.0, 0.5, 1.0),
+)
 
 
-def lcrs_spec(plan: Plan, theta: float, trial: int, variant: str = "lcrs") -> RunSpec:
+def lcrs_spec(
+    plan: Plan, theta: float, trial: int, variant: str = "lcrs", reading: Reading = DEFAULT_READING
+) -> RunSpec:
+    """The run of an LCRS variant at ``theta``; the default reading's runs are those of experiments 1-2."""
     # The LCRS run at theta = 1, trial 0 also draws Fig. 6 (a picture, no video).
-    media = "fig6" if variant == "lcrs" and theta == 1.0 and trial == 0 else None
-    return RunSpec(variant, trial, plan.episodes, {**plan.env_kwargs, "theta": theta}, media=media, video=False)
+    media = "fig6" if variant == "lcrs" and theta == 1.0 and trial == 0 and reading is DEFAULT_READING else None
+    return RunSpec(
+        variant,
+        trial,
+        plan.episodes,
+        {**plan.env_kwargs, **reading.env, "theta": theta},
+        agent_kwargs=dict(reading.agent.get(variant, {})),
+        media=media,
+        video=False,
+    )
+
+
+def heuristic_spec(plan: Plan, agent: str, trial: int, reading: Reading = DEFAULT_READING) -> RunSpec:
+    """The run of a fixed policy (at theta = 100 %, which only alpha depends on)."""
+    return RunSpec(agent, trial, plan.episodes, {**plan.env_kwargs, **reading.env, "theta": 1.0})
+
+
+def sensitivity_runs(plan: Plan) -> list[tuple[Reading, str, float, RunSpec]]:
+    """Experiment 4: per reading, LCRS at each of ``sens_thetas``, the other variants and RandomBounce at 100 %."""
+    out = []
+    for name in plan.readings:
+        reading = READINGS[name]
+        for t in range(plan.sens_trials):
+            for theta in plan.sens_thetas:
+                out.append((reading, "lcrs", theta, lcrs_spec(plan, theta, t, "lcrs", reading)))
+            for v in VARIANTS[1:]:
+                out.append((reading, v, 1.0, lcrs_spec(plan, 1.0, t, v, reading)))
+            out.append((reading, "random_bounce", 1.0, heuristic_spec(plan, "random_bounce", t, reading)))
+    return out
+
+
+STAGES = ("paper", "deep", "sensitivity")
 
 
 def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
-    """(setting label, run) per stage: 'paper' (experiments 1-3 without SB3) and 'deep' (DQN, PPO)."""
+    """(setting label, run) per stage: 'paper' (experiments 1-3 without SB3), 'deep' (DQN, PPO) and
+    'sensitivity' (experiment 4)."""
     paper: list[tuple[str, RunSpec]] = []
     for theta in plan.thetas:
         paper += [(f"exp1 theta={theta:.2f}", lcrs_spec(plan, theta, t)) for t in range(plan.trials)]
     for v in VARIANTS:
         paper += [(f"exp2 {v}", lcrs_spec(plan, 1.0, t, v)) for t in range(plan.trials)]
     for h in HEURISTICS:
-        paper += [
-            (f"exp3 {h}", RunSpec(h, t, plan.episodes, {**plan.env_kwargs, "theta": 1.0})) for t in range(plan.trials)
-        ]
+        paper += [(f"exp3 {h}", heuristic_spec(plan, h, t)) for t in range(plan.trials)]
     deep = []
     for d in DEEP:
         for t in range(plan.deep_trials):
@@ -94,7 +205,8 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
                     ),
                 )
             )
-    return {"paper": paper, "deep": deep}
+    sens = [(f"exp4 {r.name} {v} theta={th:.2f}", spec) for r, v, th, spec in sensitivity_runs(plan)]
+    return {"paper": paper, "deep": deep, "sensitivity": sens}
 
 
 # ---------------------------------------------------------------- analysis

@@ -105,6 +105,8 @@ def run_trial(
     episodes: int,
     env_kwargs: dict[str, Any] | None = None,
     *,
+    agent_kwargs: dict[str, Any] | None = None,
+    robots: int = 1,
     eval_episodes: int = 0,
     budget_steps: int | None = None,
     media: tuple[Path, str] | None = None,
@@ -112,11 +114,17 @@ def run_trial(
 ) -> TrialRecord:
     """Run trial ``trial`` of ``agent``: ``episodes`` learning episodes (SB3: ``budget_steps`` steps).
 
-    ``media=(folder, name)`` also writes ``name.mp4`` (unless ``video`` is False)
-    and ``final_field_name.png`` of one episode of the trained (frozen) agent,
-    cut at VIDEO_MAX_STEPS.
+    ``agent_kwargs`` are LCRSConfig fields of an LCRS variant or hyperparameters
+    of an SB3 agent. ``media=(folder, name)`` also writes ``name.mp4`` (unless
+    ``video`` is False) and ``final_field_name.png`` of one episode of the
+    trained (frozen) agent, cut at VIDEO_MAX_STEPS.
     """
     spec = entry(agent)
+    agent_kwargs = dict(agent_kwargs or {})
+    if robots != 1:
+        raise ValueError(f"robots={robots}: the multi-robot protocol is not available yet")
+    if agent_kwargs and spec.kind not in ("lcrs", "sb3"):
+        raise ValueError(f"{agent} takes no agent_kwargs, got {sorted(agent_kwargs)}")
     kwargs = trial_env_kwargs(env_kwargs or {}, trial)
     video_kwargs = {
         **kwargs,
@@ -131,7 +139,7 @@ def run_trial(
     if spec.kind == "lcrs":
         from lcrs_agent import evaluate, make_variant, make_variant_env, train
 
-        env, policy = make_variant(spec.target, seed=seed, **kwargs)
+        env, policy = make_variant(spec.target, seed=seed, agent_config=agent_kwargs, **kwargs)
         results = train(env, policy, episodes, seed=seed, curve_every=CURVE_EVERY)
         evals = evaluate(env, policy, eval_episodes, seed=eval_seed, curve_every=CURVE_EVERY)
         policy.learning = False
@@ -148,7 +156,9 @@ def run_trial(
 
         if not budget_steps:
             raise ValueError(f"{agent} needs budget_steps (the LCRS run's steps in the same trial)")
-        policy = SB3Agent(spec.target, gym.make(sweep_env.ENV_ID, **kwargs), seed=seed, curve_every=CURVE_EVERY)
+        policy = SB3Agent(
+            spec.target, gym.make(sweep_env.ENV_ID, **kwargs), seed=seed, curve_every=CURVE_EVERY, **agent_kwargs
+        )
         results = policy.learn(int(budget_steps))
         seed_everything(eval_seed)  # SB3's predict draws from the global RNGs
         eval_env = gym.make(sweep_env.ENV_ID, **kwargs)

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from baselines.experiments.jobs import Executor, execute, result_path
-from baselines.experiments.plan import Plan, plan_runs
+from baselines.experiments.plan import STAGES, Plan, plan_runs
 from lcrs_agent.checkpoint import write_json
 
 
@@ -44,7 +44,7 @@ def reproduce(
     workers: int,
     ray: str | None,
     progress: bool = True,
-    stages: Sequence[str] = ("paper", "deep"),
+    stages: Sequence[str] = STAGES,
 ) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "plan.json", plan.to_dict())
