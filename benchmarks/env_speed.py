@@ -16,18 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 import sweep_env  # noqa: F401  (registers SweepField-v0)
-
-
-def one_run(env: gym.Env, n_steps: int, seed: int) -> float:
-    """Steps/s of ``n_steps`` uniform-random actions, resetting at each episode's end."""
-    actions = np.random.default_rng(seed).integers(0, env.action_space.n, size=n_steps).tolist()
-    env.reset(seed=seed)
-    t0 = time.perf_counter()
-    for a in actions:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    return n_steps / (time.perf_counter() - t0)
+from sweep_env.speed import random_steps_per_second
 
 
 def best_interleaved(envs: list[gym.Env], n_steps: int, rounds: int = 3) -> list[float]:
@@ -35,7 +24,7 @@ def best_interleaved(envs: list[gym.Env], n_steps: int, rounds: int = 3) -> list
     best = [0.0] * len(envs)
     for rep in range(rounds):
         for i, env in enumerate(envs):
-            best[i] = max(best[i], one_run(env, n_steps, seed=rep))
+            best[i] = max(best[i], random_steps_per_second(env, n_steps, seed=rep))
     return best
 
 

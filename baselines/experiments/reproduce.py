@@ -18,7 +18,10 @@ from lcrs_agent.checkpoint import write_json
 
 
 def machine_info(workers: int, ray: str | None) -> dict[str, Any]:
+    """Versions, cores and the machine's CartPole-v1 rate, measured now (wall times are quoted beside it)."""
     import gymnasium
+
+    from sweep_env.speed import cartpole_rate
 
     info = {
         "python": platform.python_version(),
@@ -29,6 +32,7 @@ def machine_info(workers: int, ray: str | None) -> dict[str, Any]:
         "gymnasium": gymnasium.__version__,
         "workers": workers,
         "ray": ray,
+        "cartpole_steps_per_s": round(cartpole_rate()),
     }
     for mod in ("torch", "stable_baselines3", "ray"):
         try:
@@ -55,6 +59,7 @@ def reproduce(
     for stage in stages:
         specs = list({s.key: s for _, s in runs[stage]}.values())
         before = sum(result_path(out / "runs", s.key).exists() for s in specs)
+        machine = machine_info(workers, ray)  # before the stage: the CartPole rate of an idle machine
         t0 = time.perf_counter()
         execute(specs, out / "runs", executor, progress=progress)
         wall = time.perf_counter() - t0
@@ -66,7 +71,7 @@ def reproduce(
                 "new_runs": len(specs) - before,
                 "wall_seconds": round(wall, 1),
                 "when": time.strftime("%Y-%m-%d %H:%M:%S"),
-                **machine_info(workers, ray),
+                **machine,
             }
         )
         write_json(timing_path, timing)
