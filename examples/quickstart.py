@@ -22,12 +22,8 @@ import numpy as np
 import sweep_env
 from baselines import RandomPolicy
 from lcrs_agent import make_variant, run_episode, train
+from lcrs_agent.cli import fifths
 from sweep_env.render import save_png
-
-
-def blocks(steps: list[int], n: int = 5) -> str:
-    size = max(1, len(steps) // n)
-    return " -> ".join(f"{np.mean(steps[i : i + size]):.0f}" for i in range(0, len(steps), size))
 
 
 def main() -> None:
@@ -49,7 +45,7 @@ def main() -> None:
         steps = [r.steps for r in train(env, agent, args.episodes, seed=args.seed)]
         results[variant] = (steps, agent)
         print(
-            f"{variant:6s} steps per episode, mean over fifths of {args.episodes} episodes: {blocks(steps)}"
+            f"{variant:6s} steps per episode, mean over fifths of {args.episodes} episodes: {fifths(steps)}"
             f"   ({time.perf_counter() - t0:.1f} s, {agent.n_macros} macros, longest {agent.max_macro_length})"
         )
     env = gym.make(sweep_env.ENV_ID, **env_kwargs)

@@ -19,6 +19,7 @@ from lcrs_agent import checkpoint
 from lcrs_agent.config import LCRSConfig
 from lcrs_agent.generation import Experience, generate
 from lcrs_agent.macro import Macro, MacroSet
+from sweep_env.files import write_json
 
 
 class LCRSAgent:
@@ -173,7 +174,7 @@ class LCRSAgent:
 
     def save(self, path: str | PathLike[str], metadata: dict[str, Any] | None = None) -> None:
         """Write a versioned JSON checkpoint atomically (temp file + rename). Call between episodes."""
-        checkpoint.write_json(path, self.state_dict(metadata))
+        write_json(path, self.state_dict(metadata))
 
     @classmethod
     def load(cls, path: str | PathLike[str]) -> LCRSAgent:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections import deque
 from os import PathLike
 from typing import TYPE_CHECKING, Any
@@ -23,32 +22,6 @@ VERSION = 1
 
 class CheckpointError(ValueError):
     """A checkpoint file that is corrupt, of another format, or of another version."""
-
-
-def write_text(path: str | PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` atomically: a temp file in the same folder, fsync, then rename.
-
-    A reader sees the old file or the new one, never a partial one.
-    """
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def write_json(path: str | PathLike[str], data: dict[str, Any]) -> None:
-    """Serialise first (so a failure leaves the old file), then :func:`write_text`."""
-    write_text(path, json.dumps(data, separators=(",", ":"), allow_nan=False))
 
 
 def read_json(path: str | PathLike[str]) -> dict[str, Any]:

@@ -5,31 +5,50 @@ from __future__ import annotations
 import argparse
 import ast
 import csv
+import dataclasses
+import difflib
 import io
-import os
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from lcrs_agent.agent import LCRSAgent
-from lcrs_agent.checkpoint import CheckpointError, write_json, write_text
+from lcrs_agent.checkpoint import CheckpointError
+from lcrs_agent.config import LCRS_FIELDS
 from lcrs_agent.train import CSV_COLUMNS, EpisodeRecord, train
 from lcrs_agent.variants import VARIANTS, make_variant, make_variant_env
+from sweep_env.files import FolderBusy, FolderLock, replacing, write_json, write_text
 
 
-def parse_kv(items: Sequence[str], flag: str) -> dict[str, Any]:
-    """KEY=VALUE pairs; VALUE is a Python literal (10, 0.5, (20, 80), None) or else a string."""
+def parse_kv(items: Sequence[str], flag: str, valid: Sequence[str] | None = None) -> dict[str, Any]:
+    """KEY=VALUE pairs; VALUE is a Python literal (10, 0.5, (20, 80), None) or else a string.
+
+    With ``valid``, a key outside it is a one-line error naming the key, the closest valid one and the list.
+    A key given twice is an error too.
+    """
     out: dict[str, Any] = {}
     for item in items:
         key, sep, raw = item.partition("=")
         if not sep or not key.isidentifier():
             raise SystemExit(f"error: {flag} expects KEY=VALUE, got {item!r}")
+        if valid is not None and key not in valid:
+            close = difflib.get_close_matches(key, valid, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise SystemExit(f"error: {flag} {key!r} is not a valid key{hint}; valid keys: {', '.join(valid)}")
+        if key in out:
+            raise SystemExit(f"error: {flag} {key} is given twice")
         try:
             out[key] = ast.literal_eval(raw)
         except (ValueError, SyntaxError):
             out[key] = raw
     return out
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equal as they would be saved (a tuple and the list it becomes in JSON are the same setting)."""
+    return json.loads(json.dumps(a)) == json.loads(json.dumps(b))
 
 
 def _state_namer(agent: LCRSAgent):
@@ -87,41 +106,95 @@ def plot_curve(rows: list[list[str]], path: Path, title: str) -> None:
     ax.set_title(title)
     ax.legend()
     fig.tight_layout()
-    tmp = path.with_name(".tmp-" + path.name)
-    fig.savefig(tmp, dpi=120, format="png")
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
-    os.replace(tmp, path)
+
+
+def _env_default(key: str) -> Any:
+    """The value SweepField-v0 uses for ``key`` when it is not given."""
+    import gymnasium as gym
+
+    import sweep_env
+
+    if key == "max_episode_steps":
+        return gym.spec(sweep_env.ENV_ID).max_episode_steps
+    return next(f.default for f in dataclasses.fields(sweep_env.SweepConfig) if f.name == key)
+
+
+def _resume_conflicts(agent: LCRSAgent, args: argparse.Namespace, env_kwargs: dict, agent_kwargs: dict) -> list[str]:
+    """What this command asks that differs from what the checkpoint was trained with."""
+    meta = agent.metadata
+    saved_env = meta.get("env_kwargs", {})
+    out = []
+    for flag, key in (("--variant", "variant"), ("--seed", "seed")):
+        if getattr(args, key) is not None and meta.get(key) != getattr(args, key):
+            out.append(f"{flag} {getattr(args, key)} (trained with {meta.get(key)!r})")
+    for key, value in env_kwargs.items():
+        before = saved_env.get(key, _env_default(key))
+        if not _same(before, value):
+            out.append(f"{key}={value!r} (trained with {before!r})")
+    config = agent.config.to_dict()
+    for key, value in agent_kwargs.items():
+        if not _same(config[key], value):
+            out.append(f"--agent-arg {key}={value!r} (trained with {config[key]!r})")
+    return out
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    import sweep_env
+
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt, csv_path = out / "agent.json", out / "episodes.csv"
-    env_kwargs = parse_kv(args.env_arg, "--env-arg")
-    env_kwargs.setdefault("theta", args.theta)
-    if args.layout_seed is not None:
-        env_kwargs.setdefault("layout_seed", args.layout_seed)
-    agent_kwargs = parse_kv(args.agent_arg, "--agent-arg")
-
-    if args.resume and ckpt.exists():
-        agent = LCRSAgent.load(ckpt)
-        meta = agent.metadata
-        if meta.get("variant") != args.variant or meta.get("seed") != args.seed:
+    ckpt = out / "agent.json"
+    env_kwargs = parse_kv(args.env_arg, "--env-arg", sweep_env.ENV_KEYWORDS)
+    agent_kwargs = parse_kv(args.agent_arg, "--agent-arg", LCRS_FIELDS)
+    for flag, key in (("--theta", "theta"), ("--layout-seed", "layout_seed")):
+        value = getattr(args, key)
+        if value is None:
+            continue
+        if key in env_kwargs:
             raise SystemExit(
-                f"error: {ckpt} was trained as variant={meta.get('variant')!r} seed={meta.get('seed')!r}; "
-                f"resume with the same --variant and --seed"
+                f"error: {key} is given twice: {flag} {value} and --env-arg {key}={env_kwargs[key]!r}; keep one"
             )
-        env_kwargs = meta.get("env_kwargs", env_kwargs)
-        env = make_variant_env(args.variant, **env_kwargs)
-        print(f"resuming {ckpt} at episode {agent.episodes}")
-    elif ckpt.exists() and not args.force:
-        raise SystemExit(f"error: {ckpt} exists; pass --resume to continue it or --force to start over")
-    else:
-        env, agent = make_variant(args.variant, seed=args.seed, agent_config=agent_kwargs, **env_kwargs)
-    agent.metadata = {**agent.metadata, "seed": args.seed, "env_kwargs": env_kwargs}
+        env_kwargs[key] = value
+    if args.resume and not ckpt.exists():
+        raise SystemExit(
+            f"error: --resume: there is no checkpoint {ckpt}; check --out, or leave out --resume to start a new run"
+        )
+    with FolderLock(out):
+        if args.resume:
+            agent = LCRSAgent.load(ckpt)
+            conflicts = _resume_conflicts(agent, args, env_kwargs, agent_kwargs)
+            if conflicts:
+                raise SystemExit(
+                    f"error: --resume continues {ckpt} with the settings it was trained with, but this command asks "
+                    f"{'; '.join(conflicts)}: drop those options, or start a new run in another --out"
+                )
+            if args.episodes < agent.episodes:
+                raise SystemExit(
+                    f"error: {ckpt} has {agent.episodes} episodes already and --episodes is the total to reach: "
+                    f"pass --episodes {agent.episodes} or more"
+                )
+            args.variant, args.seed = agent.metadata["variant"], agent.metadata["seed"]
+            env_kwargs = agent.metadata.get("env_kwargs", {})
+            env = make_variant_env(args.variant, **env_kwargs)
+            print(f"resuming {ckpt} at episode {agent.episodes}")
+        elif ckpt.exists() and not args.force:
+            raise SystemExit(f"error: {ckpt} exists; pass --resume to continue it or --force to start over")
+        else:
+            args.variant = args.variant or "lcrs"
+            args.seed = 0 if args.seed is None else args.seed
+            env_kwargs.setdefault("theta", 1.0)
+            env_kwargs.setdefault("layout_seed", 0)
+            env, agent = make_variant(args.variant, seed=args.seed, agent_config=agent_kwargs, **env_kwargs)
+        agent.metadata = {**agent.metadata, "variant": args.variant, "seed": args.seed, "env_kwargs": env_kwargs}
+        return _train(args, out, env, agent)
 
+
+def _train(args: argparse.Namespace, out: Path, env: Any, agent: LCRSAgent) -> int:
+    ckpt, csv_path = out / "agent.json", out / "episodes.csv"
     rows: list[list[object]] = read_rows(csv_path, agent.episodes)
-    remaining = max(0, args.episodes - agent.episodes)
+    remaining = args.episodes - agent.episodes
     snapshot = agent.state_dict(agent.metadata)  # the state as of the last finished episode
 
     def on_episode(rec: EpisodeRecord, a: LCRSAgent) -> None:
@@ -136,7 +209,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         write_json(ckpt, snapshot)
         write_rows(csv_path, rows[: snapshot["episodes"]])
 
-    print(f"training {args.variant} from episode {agent.episodes} to {args.episodes} into {out}", flush=True)
+    if remaining == 0:
+        print(f"{ckpt} has {agent.episodes} episodes already: nothing to train")
+    else:
+        print(f"training {args.variant} from episode {agent.episodes} to {args.episodes} into {out}", flush=True)
     try:
         train(env, agent, remaining, seed=args.seed, callback=on_episode, progress=not args.no_progress)
     except KeyboardInterrupt:
@@ -147,10 +223,16 @@ def cmd_train(args: argparse.Namespace) -> int:
     plot_curve([[str(x) for x in r] for r in rows], out / "learning_curve.png", f"{args.variant} on SweepField-v0")
     steps = [int(r[1]) for r in rows]
     if steps:
-        blocks = [steps[i : i + max(1, len(steps) // 5)] for i in range(0, len(steps), max(1, len(steps) // 5))]
-        print("mean steps per episode, in fifths of the run:", " -> ".join(f"{sum(b) / len(b):.0f}" for b in blocks))
+        print(f"mean steps per episode, in fifths of the {len(steps)} episodes: {fifths(steps)}")
     print(f"wrote {csv_path}, {ckpt}, {out / 'learning_curve.png'}")
     return 0
+
+
+def fifths(steps: Sequence[int]) -> str:
+    """Mean of each fifth of a run (fewer blocks for fewer than five episodes): '4297 -> 3300 -> ...'."""
+    n = len(steps)
+    blocks = [steps[n * i // 5 : n * (i + 1) // 5] for i in range(5)]
+    return " -> ".join(f"{sum(b) / len(b):.0f}" for b in blocks if b)
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -178,14 +260,19 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    import sweep_env
+
     p = argparse.ArgumentParser(prog="python -m lcrs_agent", description=__doc__)
+    p.add_argument("--version", action="version", version=f"%(prog)s {sweep_env.__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     t = sub.add_parser("train", help="train a variant on SweepField-v0")
-    t.add_argument("--variant", choices=sorted(VARIANTS), default="lcrs")
+    t.add_argument("--variant", choices=sorted(VARIANTS), default=None, help="default lcrs (with --resume: the saved)")
     t.add_argument("--episodes", type=int, default=200, help="total episodes (with --resume: up to this many)")
-    t.add_argument("--theta", type=float, default=1.0, help="alpha threshold of eq. (2), a fraction in [0, 1]")
-    t.add_argument("--layout-seed", type=int, default=0, help="the one field learned in (paper's protocol)")
-    t.add_argument("--seed", type=int, default=0, help="agent and episode-reset seed")
+    t.add_argument(
+        "--theta", type=float, default=None, help="alpha threshold of eq. (2), a fraction in [0, 1] (default 1.0)"
+    )
+    t.add_argument("--layout-seed", type=int, default=None, help="the one field learned in (default 0)")
+    t.add_argument("--seed", type=int, default=None, help="agent and episode-reset seed (default 0)")
     t.add_argument("--out", required=True, help="output folder")
     t.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE", help="any SweepField-v0 keyword")
     t.add_argument("--agent-arg", action="append", default=[], metavar="KEY=VALUE", help="any LCRSConfig field")
@@ -210,7 +297,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise SystemExit("error: --save-every must be >= 0")
     try:
         return args.func(args)
-    except (ValueError, CheckpointError) as err:
+    except (ValueError, CheckpointError, FolderBusy) as err:
         raise SystemExit(f"error: {err}") from None
 
 

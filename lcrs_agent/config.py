@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from sweep_env.config import check_int, check_real
@@ -58,3 +58,7 @@ class LCRSConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+LCRS_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(LCRSConfig))
+"""Every LCRSConfig field: the keys ``--agent-arg`` takes."""

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from os import PathLike
 from typing import Any
 
@@ -10,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from lcrs_agent.runner import EpisodeResult, Policy, run_episode
+from sweep_env.files import replacing
 
 
 class _FrameTap(gym.Wrapper):
@@ -53,16 +53,14 @@ def record_episode(
         raise ValueError(f"every must be an integer >= 1, got {every!r}")
     import imageio_ffmpeg
 
-    path = os.fspath(path)
-    tmp = os.path.join(os.path.dirname(os.path.abspath(path)), ".tmp-" + os.path.basename(path))
     env.reset(seed=seed)
     h, w = env.render().shape[:2]
-    writer = imageio_ffmpeg.write_frames(tmp, (w, h), fps=fps, macro_block_size=2, ffmpeg_log_level="error")
-    writer.send(None)  # start the generator
-    tap = _FrameTap(env, writer, every)
-    try:
-        result = run_episode(tap, policy, seed=seed)
-    finally:
-        writer.close()
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        writer = imageio_ffmpeg.write_frames(tmp, (w, h), fps=fps, macro_block_size=2, ffmpeg_log_level="error")
+        writer.send(None)  # start the generator
+        tap = _FrameTap(env, writer, every)
+        try:
+            result = run_episode(tap, policy, seed=seed)
+        finally:
+            writer.close()
     return result, tap.last_frame

@@ -6,9 +6,12 @@ works without a prior import.
 
 from __future__ import annotations
 
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _version
+
 from gymnasium.envs.registration import register, registry
 
-from sweep_env.config import SweepConfig
+from sweep_env.config import ENV_KEYWORDS, SweepConfig
 from sweep_env.env import ACTION_NAMES, FORWARD, ROTATE_LEFT, ROTATE_RIGHT, SweepFieldEnv
 from sweep_env.layout import LayoutError
 from sweep_env.sensors import (
@@ -20,6 +23,11 @@ from sweep_env.sensors import (
     encode_obs,
 )
 from sweep_env.wrappers import HideSweptFlag
+
+try:
+    __version__ = _version("sweepfield")
+except PackageNotFoundError:  # run from a source tree that was never installed
+    __version__ = "0+unknown"
 
 ENV_ID = "SweepField-v0"
 # A uniform-random policy needs a median of 13.8k and at most 46k steps for 80 % on the default
@@ -33,6 +41,7 @@ if ENV_ID not in registry:  # idempotent: safe to import twice, and in subproces
 __all__ = [
     "ACTION_NAMES",
     "ENV_ID",
+    "ENV_KEYWORDS",
     "FORWARD",
     "MAX_EPISODE_STEPS",
     "N_STATES",

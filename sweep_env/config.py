@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from numbers import Integral, Real
 from typing import Any
 
@@ -176,3 +176,7 @@ class SweepConfig:
     @property
     def noisy_motion(self) -> bool:
         return self.motion_noise != (0.0, 0.0)
+
+
+ENV_KEYWORDS: tuple[str, ...] = (*(f.name for f in fields(SweepConfig) if f.init), "max_episode_steps")
+"""Every keyword ``gym.make("SweepField-v0", ...)`` takes: the SweepConfig fields and the time limit."""

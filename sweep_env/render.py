@@ -103,10 +103,11 @@ def save_png(frame: np.ndarray, path: str) -> None:
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     import pygame
 
+    from sweep_env.files import replacing
+
     surf = pygame.surfarray.make_surface(np.ascontiguousarray(frame.transpose(1, 0, 2)))
-    tmp = os.path.join(os.path.dirname(os.path.abspath(path)), ".tmp-" + os.path.basename(path))
-    pygame.image.save(surf, tmp, "png")
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        pygame.image.save(surf, tmp, "png")
 
 
 class HumanWindow:

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from baselines import Heuristic, RandomBounce, RandomPolicy
-from baselines.experiments.protocol import run_trial, summarize
+from baselines.experiments.metrics import summarize
+from baselines.experiments.protocol import run_trial
 from baselines.experiments.registry import REGISTRY, entry
 from lcrs_agent import Policy, run_episode
 from sweep_env import FORWARD, ROTATE_LEFT, decode_obs
@@ -98,6 +99,8 @@ def test_protocol_errors():
         "heuristic",
         "random_bounce",
         "random",
+        "ba_star",
+        "spiral_stc",
         "dqn",
         "ppo",
     }
@@ -153,7 +156,7 @@ def test_compare_end_to_end(tmp_path):
         rows = {r["agent"]: r for r in csv.DictReader(f)}
     for agent in ("lcrs", "heuristic", "random"):
         per_trial = [np.mean([e["steps"] for e in r.episodes[-100:]]) for r in records if r.agent == agent]
-        assert float(rows[agent]["mean_steps_last100"]) == pytest.approx(np.mean(per_trial), abs=0.5)
+        assert float(rows[agent]["t80"]) == pytest.approx(np.mean(per_trial), abs=0.5)
         assert float(rows[agent]["std_over_trials"]) == pytest.approx(np.std(per_trial), abs=0.5)
         ref = [np.mean([e["steps"] for e in r.episodes[-100:]]) for r in records if r.agent == "heuristic"]
         assert float(rows[agent]["ratio_to_heuristic"]) == pytest.approx(np.mean(per_trial) / np.mean(ref), abs=0.01)

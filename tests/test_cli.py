@@ -42,7 +42,7 @@ def test_existing_checkpoint_is_not_overwritten(tmp_path):
     assert main(["train", "--episodes", "1", "--out", str(tmp_path), "--no-progress", *ENV]) == 0
     with pytest.raises(SystemExit, match="exists; pass --resume"):
         main(["train", "--episodes", "1", "--out", str(tmp_path), "--no-progress", *ENV])
-    with pytest.raises(SystemExit, match="same --variant"):
+    with pytest.raises(SystemExit, match="asks --variant sarsa \\(trained with 'lcrs'\\)"):
         main(["train", "--episodes", "2", "--out", str(tmp_path), "--variant", "sarsa", "--resume", *ENV])
 
 

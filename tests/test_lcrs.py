@@ -340,12 +340,12 @@ def test_save_is_atomic(tmp_path, monkeypatch):
     path = tmp_path / "agent.json"
     agent.save(path)
     before = path.read_text()
-    import lcrs_agent.checkpoint as ck
+    import sweep_env.files as files
 
     def boom(*a, **k):
         raise OSError("disk full")
 
-    monkeypatch.setattr(ck.os, "fsync", boom)
+    monkeypatch.setattr(files.os, "fsync", boom)
     agent.macros.macros[0].q = 123.0
     with pytest.raises(OSError, match="disk full"):
         agent.save(path)

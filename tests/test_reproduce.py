@@ -20,7 +20,16 @@ from baselines.experiments.reproduce import reproduce
 
 TINY_ENV = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25), "max_episode_steps": 3000}
 TINY = Plan(
-    name="tiny", trials=2, episodes=4, thetas=(0.0, 0.5, 1.0), deep_trials=1, deep_steps=1500, env_kwargs=TINY_ENV
+    name="tiny",
+    trials=2,
+    episodes=4,
+    thetas=(0.0, 0.5, 1.0),
+    deep_trials=1,
+    deep_steps=1500,
+    env_kwargs=TINY_ENV,
+    readings=("default", "front_field=footprint"),
+    sens_trials=1,
+    sens_thetas=(0.0, 0.5, 1.0),
 )
 
 
@@ -87,18 +96,31 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     monkeypatch.setattr(jobs, "_job", no_work)
     reproduce(out, TINY, workers=1, ray=None, progress=False)
     timing = json.loads((out / "timing.json").read_text())
-    assert [t["new_runs"] for t in timing] == [16, 2, 0, 0]
+    # paper: 6 LCRS, 6 more variants (LCRS at 100 % is shared), 2 x (2 heuristics + 2 planners); deep: 2;
+    # sensitivity: the default reading's runs are experiments 1-3's, the other reading's 3 + 3 + RandomBounce are new.
+    assert [t["new_runs"] for t in timing] == [20, 2, 7, 0, 0, 0]
 
     text = build_report(out, tmp_path / "docs")
     for fig in ("fig4_theta.png", "fig5_ratio.png", "fig6_field.png", "fig9_steps.png"):
         assert (tmp_path / "docs" / "figures" / fig).stat().st_size > 1000
     assert "| lcrs |" in text and "| 4490 |" in text and "Spearman" in text
+    assert "| ba_star |" in text and "| spiral_stc |" in text and "coverage_steps.png" in text
+    assert "| default |" in text and "| front_field=footprint |" in text and "**front_field=footprint**" in text
     assert (tmp_path / "docs" / "REPRODUCTION.md").read_text() == text
     assert "have no result yet" not in text
 
 
 def test_deep_stage_takes_the_budget_of_the_lcrs_run(tmp_path):
-    plan = Plan(name="tiny2", trials=1, episodes=2, thetas=(1.0,), deep_trials=1, deep_steps=None, env_kwargs=TINY_ENV)
+    plan = Plan(
+        name="tiny2",
+        trials=1,
+        episodes=2,
+        thetas=(1.0,),
+        deep_trials=1,
+        deep_steps=None,
+        env_kwargs=TINY_ENV,
+        readings=(),
+    )
     with pytest.raises(ValueError, match="has no result: run it first"):
         reproduce(tmp_path, plan, workers=1, ray=None, progress=False, stages=("deep",))
     reproduce(tmp_path, plan, workers=1, ray=None, progress=False)

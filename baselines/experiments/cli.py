@@ -11,10 +11,10 @@ alone: every number in it comes from a run.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import shlex
-import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -27,6 +27,8 @@ from baselines.experiments.registry import REGISTRY
 from baselines.experiments.report import build_report
 from baselines.experiments.reproduce import reproduce
 from lcrs_agent.cli import parse_kv
+from lcrs_agent.config import LCRS_FIELDS
+from sweep_env.files import FolderBusy, FolderLock, write_bytes
 
 COMPARE_DOC = """``python -m baselines.compare``: every agent under one protocol, a Table IV, learning curves, videos.
 
@@ -42,12 +44,30 @@ does only the runs it had not finished.
 """
 
 
+def _version() -> str:
+    import sweep_env
+
+    return sweep_env.__version__
+
+
+def _env_args(items: Sequence[str], reserved: tuple[str, ...]) -> dict:
+    """``--env-arg`` pairs, checked against SweepField-v0's keywords; ``reserved`` ones are set by the command."""
+    import sweep_env
+
+    kwargs = parse_kv(items, "--env-arg", sweep_env.ENV_KEYWORDS)
+    for key in reserved:
+        if key in kwargs:
+            raise SystemExit(f"error: --env-arg {key} is set by the protocol (trial i: layout seed i; theta per run)")
+    return kwargs
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="sweepfield", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("reproduce", help="run experiments 1-3 (skips finished runs), then write the report")
+    r = sub.add_parser("reproduce", help="run the experiments (skips finished runs), then write the report")
     r.add_argument("--quick", action="store_true", help="3 trials, theta in {0, 50, 100 %%}, 100 episodes")
     r.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
     r.add_argument("--ray", default=None, metavar="ADDR", help="run on Ray: 'auto', an address, or 'local'")
@@ -55,8 +75,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--stage",
         choices=(*STAGES, "all"),
         default="all",
-        help="paper: LCRS, variants, heuristics (experiments 1-3); deep: DQN and PPO; "
+        help="paper: LCRS, variants, heuristics, planners (experiments 1-3); deep: DQN and PPO; "
         "sensitivity: the open choices (experiment 4); all: every stage in that order",
+    )
+    r.add_argument(
+        "--env-arg", action="append", default=[], metavar="KEY=VALUE", help="a SweepField-v0 keyword for every run"
     )
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--out", required=True)
@@ -69,9 +92,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.workers < 1:
                 raise ValueError(f"--workers must be >= 1, got {args.workers}")
             out = Path(args.out)
+            plan = QUICK if args.quick else FULL
+            extra = _env_args(args.env_arg, ("theta", "layout_seed"))
+            if extra:
+                plan = dataclasses.replace(plan, env_kwargs={**plan.env_kwargs, **extra})
             stages = STAGES if args.stage == "all" else (args.stage,)
-            reproduce(out, QUICK if args.quick else FULL, args.workers, args.ray, not args.no_progress, stages)
-            build_report(out, out)
+            with FolderLock(out):
+                reproduce(out, plan, args.workers, args.ray, not args.no_progress, stages)
+                build_report(out, out)
             print(f"wrote {out / 'REPRODUCTION.md'} and {out / 'figures'}/")
         else:
             run_dir = Path(args.dir)
@@ -80,20 +108,23 @@ def main(argv: Sequence[str] | None = None) -> int:
             dest = Path(args.docs) if args.docs else run_dir
             build_report(run_dir, dest)
             print(f"wrote {dest / 'REPRODUCTION.md'} and {dest / 'figures'}/")
-    except ValueError as err:
+    except (ValueError, FolderBusy) as err:
         raise SystemExit(f"error: {err}") from None
     return 0
 
 
 def compare_main(argv: Sequence[str] | None = None) -> int:
+    import sweep_env
+
     p = argparse.ArgumentParser(
         prog="python -m baselines.compare",
         description=COMPARE_DOC,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     p.add_argument(
         "--agents",
-        default="lcrs,sarsa_s,sarsa_m,sarsa,heuristic,random_bounce,random,dqn,ppo",
+        default="lcrs,sarsa_s,sarsa_m,sarsa,heuristic,random_bounce,random,ba_star,spiral_stc,dqn,ppo",
         help=f"comma-separated, from: {', '.join(REGISTRY)}",
     )
     p.add_argument("--trials", type=int, default=3)
@@ -101,11 +132,21 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--eval-episodes", type=int, default=10, help="frozen episodes after learning (learners)")
     p.add_argument("--sb3-steps", type=int, default=None, help="SB3 budget per trial (default: LCRS's steps)")
     p.add_argument(
+        "--coverage-goal",
+        type=float,
+        default=None,
+        help="the episode's goal (default 0.8); 0.9 or 0.99 with a step cap (--env-arg max_episode_steps=N) "
+        "adds T90 / T99 to the summary",
+    )
+    p.add_argument(
         "--env-arg",
         action="append",
         default=[],
         metavar="KEY=VALUE",
         help="any SweepField-v0 keyword (or max_episode_steps)",
+    )
+    p.add_argument(
+        "--agent-arg", action="append", default=[], metavar="KEY=VALUE", help="an LCRSConfig field for the LCRS agents"
     )
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
     p.add_argument("--no-media", action="store_true", help="skip the videos and final-field pictures")
@@ -118,40 +159,55 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     if args.eval_episodes < 0 or (args.sb3_steps is not None and args.sb3_steps < 1):
         raise SystemExit("error: --eval-episodes must be >= 0 and --sb3-steps >= 1")
     agents = [a.strip() for a in args.agents.split(",") if a.strip()]
+    if not agents:
+        raise SystemExit(f"error: --agents is empty; give a comma-separated list from: {', '.join(REGISTRY)}")
+    env_kwargs = _env_args(args.env_arg, ("layout_seed",))
+    agent_kwargs = parse_kv(args.agent_arg, "--agent-arg", LCRS_FIELDS)
+    if args.coverage_goal is not None:
+        if "coverage_goal" in env_kwargs:
+            raise SystemExit(
+                "error: coverage_goal is given twice: --coverage-goal and --env-arg coverage_goal; keep one"
+            )
+        env_kwargs["coverage_goal"] = args.coverage_goal
+    try:
+        sweep_env.SweepConfig(**{k: v for k, v in env_kwargs.items() if k != "max_episode_steps"})
+    except (TypeError, ValueError) as err:
+        raise SystemExit(f"error: --env-arg: {err}") from None
+    goal = env_kwargs.get("coverage_goal", 0.8)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    env_kwargs = parse_kv(args.env_arg, "--env-arg")
     t0 = time.perf_counter()
     try:
-        specs = compare_specs(
-            agents,
-            args.trials,
-            args.episodes,
-            env_kwargs,
-            eval_episodes=args.eval_episodes,
-            sb3_steps=args.sb3_steps,
-            media=not args.no_media,
-        )
-        results = execute(specs, out / "runs", Executor(args.workers), progress=not args.no_progress)
-    except ValueError as err:
+        with FolderLock(out):
+            specs = compare_specs(
+                agents,
+                args.trials,
+                args.episodes,
+                env_kwargs,
+                eval_episodes=args.eval_episodes,
+                sb3_steps=args.sb3_steps,
+                media=not args.no_media,
+                agent_kwargs=agent_kwargs,
+            )
+            results = execute(specs, out / "runs", Executor(args.workers), progress=not args.no_progress)
+            records = [results[s.key] for s in sorted(specs, key=lambda s: (agents.index(s.agent), s.trial))]
+            for s in specs:
+                for name in (f"{s.media}.mp4", f"final_field_{s.media}.png") if s.media else ():
+                    src = out / "runs" / f"{s.key}.{name}"
+                    if src.exists():
+                        write_bytes(out / name, src.read_bytes())
+            wall = time.perf_counter() - t0
+            header = (
+                f"{args.trials} trials x {args.episodes} episodes (trial i: layout seed i, agent seed i); "
+                f"env {env_kwargs or 'defaults'}; {args.workers} worker(s); wall time {wall:.0f} s; "
+                f"{platform.machine()}, Python {platform.python_version()}.\n\n"
+                f"Command: `python -m baselines.compare {shlex.join(argv if argv is not None else sys.argv[1:])}`"
+            )
+            write_outputs(records, out, header, args.episodes, goal)
+    except (ValueError, FolderBusy) as err:
         raise SystemExit(f"error: {err}") from None
-    records = [results[s.key] for s in sorted(specs, key=lambda s: (agents.index(s.agent), s.trial))]
-    for s in specs:
-        for name in (f"{s.media}.mp4", f"final_field_{s.media}.png") if s.media else ():
-            src = out / "runs" / f"{s.key}.{name}"
-            if src.exists():
-                shutil.copyfile(src, out / name)
-    wall = time.perf_counter() - t0
-    header = (
-        f"{args.trials} trials x {args.episodes} episodes (trial i: layout seed i, agent seed i); "
-        f"env {env_kwargs or 'defaults'}; {args.workers} worker(s); wall time {wall:.0f} s; "
-        f"{platform.machine()}, Python {platform.python_version()}.\n\n"
-        f"Command: `python -m baselines.compare {shlex.join(argv if argv is not None else sys.argv[1:])}`"
-    )
-    write_outputs(records, out, header)
     print((out / "summary.md").read_text())
     print(
-        f"wrote {out}/summary.csv, summary.md, learning_curves.png, records.json"
+        f"wrote {out}/summary.csv, summary.md, learning_curves.png, coverage_steps.png, records.json"
         + ("" if args.no_media else ", <agent>.mp4, final_field_<agent>.png")
     )
     return 0

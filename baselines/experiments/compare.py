@@ -15,24 +15,35 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from baselines.experiments.jobs import RunSpec
-from baselines.experiments.plots import plot_step_curves
-from baselines.experiments.protocol import AgentSummary, TrialRecord, summarize
+from baselines.experiments.metrics import AgentSummary, mean_coverage_curve, summarize
+from baselines.experiments.plots import plot_coverage_curves, plot_step_curves
+from baselines.experiments.protocol import TrialRecord
 from baselines.experiments.registry import REGISTRY, entry
-from lcrs_agent.checkpoint import write_json, write_text
+from sweep_env.files import write_json, write_text
 
 SUMMARY_COLUMNS = (
     "agent",
     "trials",
-    "mean_steps_last100",
+    "window",
+    "t80",
     "std_over_trials",
     "mean_steps_all",
     "completed",
     "eval_mean_steps",
+    "path_px",
+    "rotations",
+    "blocked",
+    "overlap",
+    "final_coverage",
     "ratio_to_heuristic",
     "ratio_to_lower_bound",
     "lower_bound_steps",
 )
+LONG_COLUMNS = {0.9: ("t90", "t90_reached"), 0.99: ("t99", "t99_reached")}
+"""Added to the summary when the coverage goal is at least 90 % (99 %): the episodes ran that far."""
 
 
 def compare_specs(
@@ -44,8 +55,12 @@ def compare_specs(
     eval_episodes: int = 0,
     sb3_steps: int | None = None,
     media: bool = True,
+    agent_kwargs: dict[str, Any] | None = None,
 ) -> list[RunSpec]:
-    """The runs of a comparison; SB3 agents take the budget of the LCRS run of the same trial."""
+    """The runs of a comparison; SB3 agents take the budget of the LCRS run of the same trial.
+
+    ``agent_kwargs`` (LCRSConfig fields) go to the LCRS agents only.
+    """
     for a in agents:
         entry(a)
     sb3 = [a for a in agents if REGISTRY[a].kind == "sb3"]
@@ -61,7 +76,8 @@ def compare_specs(
                 t,
                 episodes,
                 dict(env_kwargs),
-                eval_episodes,
+                agent_kwargs=dict(agent_kwargs or {}) if REGISTRY[a].kind == "lcrs" else {},
+                eval_episodes=eval_episodes,
                 budget_from=budget_from,
                 sb3_steps=sb3_steps if a in sb3 else None,
                 media=a if media and t == 0 else None,
@@ -78,49 +94,98 @@ def _fmt(v: float | None, digits: int = 0) -> str:
     return "" if v is None else f"{v:.{digits}f}"
 
 
-def summary_rows(summaries: list[AgentSummary]) -> list[list[str]]:
-    return [
-        [
-            s.agent,
-            str(s.trials),
-            _fmt(s.last_mean),
-            _fmt(s.last_std),
-            _fmt(s.all_mean),
-            _fmt(s.completed, 3),
-            _fmt(s.eval_mean),
-            _fmt(s.ratio_heuristic, 2),
-            _fmt(s.ratio_lower_bound, 2),
-            _fmt(s.lower_bound),
-        ]
-        for s in summaries
-    ]
+def long_goals(goal: float) -> list[float]:
+    """The long-horizon marks (90 %, 99 %) an episode with this coverage goal runs to."""
+    return [g for g in LONG_COLUMNS if goal >= g]
 
 
-def summary_markdown(summaries: list[AgentSummary], header: str) -> str:
+def summary_table(summaries: list[AgentSummary], goal: float = 0.8) -> tuple[list[str], list[list[str]]]:
+    """The summary as CSV columns and rows: Table IV, the coverage metrics, T90 / T99 where run."""
+    columns = list(SUMMARY_COLUMNS)
+    for g in long_goals(goal):
+        columns[-3:-3] = LONG_COLUMNS[g]
+    rows = []
+    for s in summaries:
+        row = {
+            "agent": s.agent,
+            "trials": str(s.trials),
+            "window": f"last {s.last}",
+            "t80": _fmt(s.last_mean),
+            "std_over_trials": _fmt(s.last_std),
+            "mean_steps_all": _fmt(s.all_mean),
+            "completed": _fmt(s.completed, 3),
+            "eval_mean_steps": _fmt(s.eval_mean),
+            "path_px": _fmt(s.path_px),
+            "rotations": _fmt(s.rotations),
+            "blocked": _fmt(s.blocked),
+            "overlap": _fmt(s.overlap, 3),
+            "final_coverage": _fmt(s.final_coverage, 3),
+            "t90": _fmt(s.t90),
+            "t90_reached": _fmt(s.t90_reached, 3),
+            "t99": _fmt(s.t99),
+            "t99_reached": _fmt(s.t99_reached, 3),
+            "ratio_to_heuristic": _fmt(s.ratio_heuristic, 2),
+            "ratio_to_lower_bound": _fmt(s.ratio_lower_bound, 2),
+            "lower_bound_steps": _fmt(s.lower_bound),
+        }
+        rows.append([row[c] for c in columns])
+    return columns, rows
+
+
+def summary_markdown(summaries: list[AgentSummary], header: str, episodes: int, goal: float = 0.8) -> str:
+    """The summary as a markdown table; ``episodes`` is the learning episodes per run, to name the window."""
+    last = summaries[0].last if summaries else 100
+    window = f"episodes {episodes - last}-{episodes - 1}" if last < episodes else f"all {episodes} episodes"
+    longs = long_goals(goal)
     lines = [
         header,
         "",
-        "| agent | mean steps, last 100 episodes | std over trials | mean steps, all episodes | completed "
-        "| frozen eval | / heuristic | / lower bound |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        f"T80 is the mean steps to the goal ({goal:.0%} coverage) over each run's last {min(last, episodes)} "
+        f"learning episodes ({window}; SB3: its last {last} training episodes), then over trials; path, rotations, "
+        "blocked moves and overlap (docs/metrics.md) are means over the same episodes. A cut episode counts "
+        "with the steps of the time limit.",
+        "",
+        "| agent | T80 | std over trials | mean steps, all episodes | completed | frozen eval | path px | rotations "
+        "| blocked | overlap |"
+        + "".join(f" T{round(100 * g)} (reached) |" for g in longs)
+        + " / heuristic | / lower bound |",
+        "| --- |" + " ---: |" * (11 + len(longs)),
     ]
-    for r in summary_rows(summaries):
-        lines.append(
-            f"| {r[0]} | {r[2]} | {r[3]} | {r[4]} | {float(r[5]):.1%} | {r[6] or '-'} | {r[7] or '-'} | {r[8]} |"
-        )
+    for s in summaries:
+        cells = [
+            s.agent,
+            _fmt(s.last_mean),
+            _fmt(s.last_std),
+            _fmt(s.all_mean),
+            f"{s.completed:.1%}",
+            _fmt(s.eval_mean) or "-",
+            _fmt(s.path_px) or "-",
+            _fmt(s.rotations) or "-",
+            _fmt(s.blocked) or "-",
+            _fmt(s.overlap, 3) or "-",
+        ]
+        for g in longs:
+            t, reached = (s.t90, s.t90_reached) if g == 0.9 else (s.t99, s.t99_reached)
+            cells.append(f"{_fmt(t) or '-'} ({reached:.0%})")
+        cells += [_fmt(s.ratio_heuristic, 2) or "-", _fmt(s.ratio_lower_bound, 2)]
+        lines.append("| " + " | ".join(cells) + " |")
     lower = summaries[0].lower_bound if summaries else float("nan")
     lines += ["", f"Zero-overlap lower bound (mean over trials): {lower:.0f} steps."]
     return "\n".join(lines) + "\n"
 
 
-def write_outputs(records: list[TrialRecord], out: Path, header: str) -> list[AgentSummary]:
+def write_outputs(
+    records: list[TrialRecord], out: Path, header: str, episodes: int, goal: float = 0.8
+) -> list[AgentSummary]:
+    """summary.csv, summary.md, records.json, learning_curves.png and coverage_steps.png of a comparison."""
     summaries = summarize(records)
+    columns, rows = summary_table(summaries, goal)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(SUMMARY_COLUMNS)
-    w.writerows(summary_rows(summaries))
+    w.writerow(columns)
+    w.writerows(rows)
     write_text(out / "summary.csv", buf.getvalue())
-    write_text(out / "summary.md", summary_markdown(summaries, header))
+    write_text(out / "summary.md", summary_markdown(summaries, header, episodes, goal))
     write_json(out / "records.json", {"records": [r.to_dict() for r in records]})
     groups: dict[str, list[TrialRecord]] = {}
     for r in records:
@@ -131,6 +196,10 @@ def write_outputs(records: list[TrialRecord], out: Path, header: str) -> list[Ag
         "Steps per episode: mean over trials, band = min..max",
         "episode (SB3: episodes completed during training)",
     )
+    curves = {name: c for name, recs in groups.items() if (c := mean_coverage_curve(recs)) is not None}
+    if curves:
+        lower = float(np.mean([s.lower_bound for s in summaries]))
+        plot_coverage_curves(curves, lower, out / "coverage_steps.png", goal)
     return summaries
 
 

@@ -14,6 +14,7 @@ import hashlib
 import json
 import multiprocessing
 import os
+import socket
 import tempfile
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -23,7 +24,7 @@ from typing import Any
 
 from baselines.experiments.protocol import TrialRecord, run_trial
 from baselines.experiments.registry import entry
-from lcrs_agent.checkpoint import write_json
+from sweep_env.files import FolderLock, remove_stale_temps, write_bytes, write_json
 
 RESULT_VERSION = 2  # bump when a code change alters what a run produces (2: the fidelity fixes of issue 8)
 
@@ -89,6 +90,24 @@ def load_result(folder: Path, key: str) -> TrialRecord | None:
     return TrialRecord(**data["record"])
 
 
+def check_reachable(address: str, timeout: float = 5.0) -> None:
+    """Fail fast (ValueError naming the address) when a Ray ``host:port`` cannot be reached.
+
+    Ray itself retries an unreachable address for minutes; ``auto`` is left to Ray, which fails at once
+    when no cluster runs on this machine.
+    """
+    if address == "auto":
+        return
+    hostport = address.split("://", 1)[-1]
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ValueError(f"--ray {address!r}: expected 'auto', 'local' or HOST:PORT (optionally ray://HOST:PORT)")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as err:
+        raise ValueError(f"cannot reach a Ray cluster at --ray {address}: {err}") from None
+
+
 class Executor:
     """Runs ``_job`` calls inline, in local processes, or as Ray tasks."""
 
@@ -123,7 +142,11 @@ class Executor:
             if self.ray_address == "local":
                 ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False)
             else:
-                ray.init(address=self.ray_address, log_to_driver=False)
+                check_reachable(self.ray_address)
+                try:
+                    ray.init(address=self.ray_address, log_to_driver=False)
+                except ConnectionError as err:
+                    raise ValueError(f"cannot connect to a Ray cluster at --ray {self.ray_address}: {err}") from None
         remote = ray.remote(num_cpus=1)(_job)
         pending = {remote.remote(s, b): s for s, b in calls}
         while pending:
@@ -138,15 +161,21 @@ def execute(
     executor: Executor | None = None,
     progress: bool = False,
 ) -> dict[str, TrialRecord]:
-    """Run every spec not already finished in ``folder``; return all their records by key."""
+    """Run every spec not already finished in ``folder``; return all their records by key.
+
+    The folder is locked for the call (:class:`~sweep_env.files.FolderLock`): a second driver on it stops at once
+    with :class:`~sweep_env.files.FolderBusy`, and the temp files a killed driver left are removed safely.
+    """
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    for stale in folder.glob(".tmp-*"):  # left by a killed driver: never a result
-        stale.unlink()
+    with FolderLock(folder):
+        remove_stale_temps(folder)  # left by a killed driver: never a result
+        return _execute(list(specs), folder, executor or Executor(), progress)
+
+
+def _execute(specs: list[RunSpec], folder: Path, executor: Executor, progress: bool) -> dict[str, TrialRecord]:
     specs = list({s.key: s for s in specs}.values())
     for s in specs:
         entry(s.agent)
-    executor = executor or Executor()
     results = {s.key: r for s in specs if (r := load_result(folder, s.key)) is not None}
     bar = None
     if progress:
@@ -157,9 +186,7 @@ def execute(
     def done(spec: RunSpec, out: tuple[dict[str, Any], dict[str, bytes]]) -> None:
         record, files = out
         for name, data in files.items():
-            tmp = folder / f".tmp-{spec.key}.{name}"
-            tmp.write_bytes(data)
-            tmp.replace(folder / f"{spec.key}.{name}")
+            write_bytes(folder / f"{spec.key}.{name}", data)
         write_json(
             result_path(folder, spec.key),
             {

@@ -25,6 +25,7 @@ PAPER_HEURISTICS = 5560  # mean steps, episodes 0-199
 PAPER_LCRS_0_199 = 4490
 VARIANTS = ("lcrs", "sarsa_s", "sarsa_m", "sarsa")
 HEURISTICS = ("heuristic", "random_bounce")
+PLANNERS = ("ba_star", "spiral_stc")
 DEEP = ("dqn", "ppo")
 FIG5_MARKS = tuple(round(0.05 * k, 2) for k in range(1, 17))  # 5 % ... 80 %
 
@@ -186,7 +187,7 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
         paper += [(f"exp1 theta={theta:.2f}", lcrs_spec(plan, theta, t)) for t in range(plan.trials)]
     for v in VARIANTS:
         paper += [(f"exp2 {v}", lcrs_spec(plan, 1.0, t, v)) for t in range(plan.trials)]
-    for h in HEURISTICS:
+    for h in HEURISTICS + PLANNERS:
         paper += [(f"exp3 {h}", heuristic_spec(plan, h, t)) for t in range(plan.trials)]
     deep = []
     for d in DEEP:

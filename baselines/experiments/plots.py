@@ -2,21 +2,20 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
 from baselines.experiments.protocol import TrialRecord
+from sweep_env.files import replacing
 
 
 def save_figure(fig: Any, path: Path, dpi: int = 120) -> None:
     """Write a matplotlib figure as PNG atomically, and close it."""
     import matplotlib.pyplot as plt
 
-    tmp = path.with_name(".tmp-" + path.name)
-    fig.savefig(tmp, dpi=dpi, format="png")
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png")
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def plot_step_curves(groups: dict[str, list[TrialRecord]], path: Path, title: str, xlabel: str) -> None:
@@ -44,5 +43,33 @@ def plot_step_curves(groups: dict[str, list[TrialRecord]], path: Path, title: st
     ax.set_ylabel("steps to task completion")
     ax.set_title(title)
     ax.legend(fontsize=8, ncol=2)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def plot_coverage_curves(curves: dict[str, tuple], lower_bound: float, path: Path, goal: float = 0.8) -> None:
+    """Coverage against steps, one line per agent (mean over trials, band min..max), the lower bound marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(9, 5))
+    xmax = 0
+    for name, (steps, mean, lo, hi) in curves.items():
+        reach = int(np.searchsorted(mean, goal * 0.999)) + 1  # the steps the mean needs for the goal
+        (line,) = ax.plot(steps, mean, lw=1.3, label=name)
+        ax.fill_between(steps, lo, hi, color=line.get_color(), alpha=0.12)
+        xmax = max(xmax, steps[min(reach, len(steps) - 1)])
+    if np.isfinite(lower_bound):
+        ax.plot([0, lower_bound], [0, goal], color="k", ls="--", lw=1, label="zero overlap")
+        ax.axvline(lower_bound, color="k", ls=":", lw=1, label="zero-overlap lower bound")
+    ax.set_xlim(0, max(xmax, 1) * 1.1)
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("steps")
+    ax.set_ylabel("coverage S_t")
+    ax.set_title("Coverage against steps (mean over trials; band: min..max)")
+    ax.legend(fontsize=8, ncol=2, loc="lower right")
     fig.tight_layout()
     save_figure(fig, path)

@@ -19,6 +19,7 @@ import numpy as np
 
 import sweep_env
 from baselines.experiments.registry import entry
+from baselines.planners import PoseObservation
 from lcrs_agent.runner import EpisodeResult, Policy, episode_seed, run_episode
 
 CURVE_EVERY = 100  # steps between the points of a coverage curve
@@ -99,6 +100,10 @@ def _write_media(policy: Policy, env: gym.Env, media: tuple[Path, str], seed: in
     save_png(last, str(folder / f"final_field_{name}.png"))
 
 
+def _posed_env(kwargs: dict[str, Any]) -> gym.Env:
+    return PoseObservation(gym.make(sweep_env.ENV_ID, **kwargs))
+
+
 def run_trial(
     agent: str,
     trial: int,
@@ -144,13 +149,20 @@ def run_trial(
         evals = evaluate(env, policy, eval_episodes, seed=eval_seed, curve_every=CURVE_EVERY)
         policy.learning = False
         make_video_env = partial(make_variant_env, spec.target, **video_kwargs)
-    elif spec.kind == "fixed":
+    elif spec.kind in ("fixed", "planner"):
         env = gym.make(sweep_env.ENV_ID, **kwargs)
-        policy = spec.target(seed)
+        if spec.kind == "planner":
+            cfg = env.unwrapped.config  # the robot's own hardware, not the layout
+            hardware = {k: getattr(cfg, k) for k in ("robot_radius", "step_length", "close_range", "far_range")}
+            policy = spec.target(seed=seed, **hardware)
+            env = PoseObservation(env)
+            make_video_env = partial(_posed_env, video_kwargs)
+        else:
+            policy = spec.target(seed)
+            make_video_env = partial(gym.make, sweep_env.ENV_ID, **video_kwargs)
         results = [
             run_episode(env, policy, seed=episode_seed(seed, e), curve_every=CURVE_EVERY) for e in range(episodes)
         ]
-        make_video_env = partial(gym.make, sweep_env.ENV_ID, **video_kwargs)
     elif spec.kind == "sb3":
         from baselines.sb3 import SB3Agent, seed_everything
 
@@ -185,57 +197,6 @@ def run_trial(
     )
 
 
-@dataclass
-class AgentSummary:
-    """Table IV for one agent, over trials."""
-
-    agent: str
-    trials: int
-    last_mean: float
-    """Mean over trials of each trial's mean steps over its last (up to) 100 learning episodes."""
-    last_std: float
-    """Std over trials of those per-trial means (ddof 0)."""
-    all_mean: float
-    """The same over all learning episodes (the paper's Fig. 9 figure for Heuristics)."""
-    completed: float
-    """Fraction of learning episodes that reached the coverage goal."""
-    eval_mean: float | None
-    lower_bound: float
-    ratio_heuristic: float | None = None
-    ratio_lower_bound: float = float("nan")
-
-
 def window_mean(rec: TrialRecord, lo: int, hi: int) -> float:
     """Mean steps over episodes lo..hi-1 of one run."""
     return float(np.mean([e["steps"] for e in rec.episodes[lo:hi]]))
-
-
-def summarize(records: list[TrialRecord], last: int = 100, reference: str = "heuristic") -> list[AgentSummary]:
-    """Per-agent summaries, in the order agents first appear in ``records``."""
-    by_agent: dict[str, list[TrialRecord]] = {}
-    for r in records:
-        by_agent.setdefault(r.agent, []).append(r)
-    out = []
-    for name, recs in by_agent.items():
-        per_last = [window_mean(r, max(0, len(r.episodes) - last), len(r.episodes)) for r in recs]
-        per_all = [window_mean(r, 0, len(r.episodes)) for r in recs]
-        done = [e["terminated"] for r in recs for e in r.episodes]
-        evals = [e["steps"] for r in recs for e in r.eval_episodes]
-        lower = float(np.mean([r.lower_bound_steps for r in recs]))
-        s = AgentSummary(
-            agent=name,
-            trials=len(recs),
-            last_mean=float(np.mean(per_last)),
-            last_std=float(np.std(per_last)),
-            all_mean=float(np.mean(per_all)),
-            completed=float(np.mean(done)),
-            eval_mean=float(np.mean(evals)) if evals else None,
-            lower_bound=lower,
-        )
-        s.ratio_lower_bound = s.last_mean / lower
-        out.append(s)
-    ref = next((s for s in out if s.agent == reference), None)
-    if ref is not None:
-        for s in out:
-            s.ratio_heuristic = s.last_mean / ref.last_mean
-    return out

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from baselines.planners import BAStar, SpiralSTC
 from baselines.policies import Heuristic, RandomBounce, RandomPolicy
 
 
@@ -15,6 +16,9 @@ class AgentEntry:
 
     * ``lcrs``: an LCRS variant (``target`` is the variant name), learning during its episodes;
     * ``fixed``: a fixed policy, ``target(seed)`` builds it;
+    * ``planner``: an on-line coverage planner (``target`` its class), which also sees the robot's pose
+      (:class:`baselines.planners.PoseObservation`) and is built with the robot's hardware (radius, step,
+      sensor ranges) from the env's configuration;
     * ``sb3``: a Stable-Baselines3 algorithm (``target`` is 'dqn' or 'ppo'), trained on the
       step budget of the LCRS run of the same trial.
     """
@@ -35,6 +39,8 @@ REGISTRY: dict[str, AgentEntry] = {
         AgentEntry("heuristic", "fixed", lambda seed: Heuristic(), "paper's rule: obstacle in front -> left"),
         AgentEntry("random_bounce", "fixed", lambda seed: RandomBounce(seed=seed), "forward, random turn at obstacles"),
         AgentEntry("random", "fixed", lambda seed: RandomPolicy(seed=seed), "uniform random actions"),
+        AgentEntry("ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)"),
+        AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)"),
         AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),
         AgentEntry("ppo", "sb3", "ppo", "Stable-Baselines3 PPO"),
     )

@@ -14,7 +14,7 @@ import numpy as np
 
 from baselines.experiments.jobs import Executor, execute, result_path
 from baselines.experiments.plan import STAGES, Plan, plan_runs
-from lcrs_agent.checkpoint import write_json
+from sweep_env.files import write_json
 
 
 def machine_info(workers: int, ray: str | None) -> dict[str, Any]:
@@ -51,7 +51,19 @@ def reproduce(
     stages: Sequence[str] = STAGES,
 ) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "plan.json", plan.to_dict())
+    plan_path = out / "plan.json"
+    if plan_path.exists():
+        before = Plan.from_dict(json.loads(plan_path.read_text()))  # fields added since take their defaults
+
+        def as_json(p: Plan) -> Any:
+            return json.loads(json.dumps(p.to_dict()))  # tuples and lists alike
+
+        if as_json(before) != as_json(plan):
+            raise ValueError(
+                f"{out} holds a reproduction of plan {before.name!r} with other settings than this one "
+                f"({plan.name!r}); use another --out, or the same options as before"
+            )
+    write_json(plan_path, plan.to_dict())
     timing_path = out / "timing.json"
     timing = json.loads(timing_path.read_text()) if timing_path.exists() else []
     executor = Executor(workers, ray)

@@ -1,0 +1,192 @@
+"""On-line BA*: boustrophedon motions and A*-style backtracking (Viet et al., Applied Intelligence 2013).
+
+BA* repeats two things until nothing is left: a boustrophedon motion (BM)
+that sweeps back-and-forth lanes while an unswept neighbour is left, and, at
+the critical point where none is, a backtracking point chosen from the
+robot's own map, reached on a shortest path over the cells it has visited.
+
+Here, on SweepField-v0's raster with its three actions:
+
+* Lanes run east-west; the robot moves along a lane one forward step at a
+  time while the position ahead is *useful*: not known blocked, and its
+  footprint would add at least ``min_gain`` of Delta S_max pixels to what the
+  robot has swept (it knows its own footprints, and every pixel of a free
+  footprint is working field).
+* A lane shift, north first then south as BA*'s direction priority, is one
+  axis step and one diagonal step (10 + 7 = 17 px for the default robot): the
+  widest shift whose lanes leave no unswept scallops between them when the
+  robot advances 10 px per step (two lanes 20 px apart leave a fifth of the
+  field unswept). Where the full shift is blocked, the axis step alone gives
+  a half lane along a wall.
+* Backtracking: breadth-first over the cells the robot has visited, the
+  nearest position next to them that is useful; the path there is the
+  shortest one in moves over visited cells (BA* uses A* over its covered
+  cells; with unit move costs breadth-first search finds the same length).
+"""
+
+from __future__ import annotations
+
+import heapq
+
+from baselines.planners.robot import Actions, Planner
+
+
+class BAStar(Planner):
+    """On-line BA* coverage. See the module docstring.
+
+    ``lane_gain`` is the fraction of Delta S_max a position's footprint must add for a lane to go on;
+    ``fresh_gain`` the fraction of the footprint a backtracking point must add (BA*'s uncovered cell).
+    Backtracking looks for the nearest fresh point first, and only when none is left in reach for the
+    nearest one that adds ``lane_gain``: the scraps along obstacles come last.
+    """
+
+    name = "ba_star"
+
+    def __init__(self, *args, lane_gain: float = 0.3, fresh_gain: float = 0.5, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        for name, v in (("lane_gain", lane_gain), ("fresh_gain", fresh_gain)):
+            if not 0.0 < v <= 1.0:
+                raise ValueError(f"{name} must be in (0, 1], got {v!r}")
+        self.lane_gain = max(1, round(lane_gain * self.gain_max))
+        self.fresh_gain = max(1, round(fresh_gain * len(self._fp_x)))
+        self.backtracks = 0
+        self._order = {
+            h: (h, (h + 1) % 8, (h - 1) % 8, (h + 2) % 8, (h - 2) % 8, (h + 3) % 8, (h - 3) % 8, (h + 4) % 8)
+            for h in range(8)
+        }
+
+    def useful(self, c: tuple[int, int], gain: int | None = None) -> bool:
+        return self.status(c) >= 0 and self.gain(c) >= (self.lane_gain if gain is None else gain)
+
+    def plan(self) -> Actions:
+        while True:
+            yield from self.boustrophedon(self.lane_axis())
+            # Where a new boustrophedon would sweep a region, first; then any fresh point; then the scraps;
+            # each first among the points the sensors have read free, then among the unknown ones.
+            passes = [
+                (g, reg, known)
+                for known in (True, False)
+                for g, reg in ((self.fresh_gain, True), (self.fresh_gain, False), (self.lane_gain, False))
+            ]
+            for gain, region, known in passes:
+                path = self.backtrack(gain, region, known)
+                if path is not None:
+                    break
+            else:
+                return
+            self.backtracks += 1
+            yield from self.follow(path)
+
+    def ahead(self, c: tuple[int, int], h: int, steps: int = 6) -> int:
+        """Pixels a lane from ``c`` along ``h`` would sweep in its first ``steps`` steps (it stops where not useful)."""
+        total = 0
+        for _ in range(steps):
+            c = (c[0] + self.moves[h][0], c[1] + self.moves[h][1])
+            g = self.gain(c)
+            if self.status(c) < 0 or g < self.lane_gain:
+                break
+            total += g
+        return total
+
+    def lane_axis(self) -> int:
+        """The lane direction for a new boustrophedon: the axis whose lane would sweep most, the heading on a tie."""
+        return min((0, 2, 4, 6), key=lambda h: (-self.ahead(self.pos, h, 40), (h - self.heading) % 8 not in (0, 1, 7)))
+
+    def starts_region(self, c: tuple[int, int]) -> bool:
+        """Whether a boustrophedon from ``c`` would sweep at least two fresh steps' worth along some axis."""
+        return max(self.ahead(c, h) for h in (0, 2, 4, 6)) >= 4 * self.gain_max
+
+    def boustrophedon(self, lane: int) -> Actions:
+        """Sweep lanes until no lane can be continued or shifted to."""
+        while True:
+            if self.useful(self.target(lane)) and (yield from self.go(lane)):
+                continue
+            back = (lane + 4) % 8
+            if not (yield from self.shift(lane, back)):
+                return
+            lane = back
+
+    def shift(self, lane: int, back: int) -> Actions:
+        """Move to the next lane on the first side (north, else south; east, else west) to run ``back`` along it.
+
+        A full shift is an axis step then a diagonal one; where it does not fit, the axis step alone gives a half
+        lane along the obstacle. False if no side is useful.
+        """
+        sides = (2, 6) if lane in (0, 4) else (0, 4)
+        for v in sides:
+            diag = (v + 1) % 8 if (back - v) % 8 == 2 else (v - 1) % 8  # between v and the new lane direction
+            m1, m2 = self.moves[v], self.moves[diag]
+            p1 = (self.pos[0] + m1[0], self.pos[1] + m1[1])
+            p2 = (p1[0] + m2[0], p1[1] + m2[1])
+            if self.status(p1) < 0:
+                continue
+            if self.useful(p2):
+                if not (yield from self.go(v)):
+                    continue
+                if (yield from self.go(diag)):
+                    return True
+                return self.useful(self.target(back)) or self.useful(self.pos)
+            if self.useful(p1) and (yield from self.go(v)):  # a half lane: only the axis step fits
+                return True
+        return False
+
+    def backtrack(self, gain: int, region: bool = False, known: bool = False) -> list[int] | None:
+        """Headings to the position, cheapest to reach, whose footprint adds ``gain`` pixels (with ``region``, one
+        from which a boustrophedon would sweep a region: :meth:`starts_region`; with ``known``, one the sensors read
+        free).
+
+        BA* plans the way back with A* over its covered cells; here a uniform-cost search over (cell, heading)
+        counts what a path really costs in steps, a forward move or a 45 degree rotation each. Paths run through
+        the cells the robot has visited and, one move off them, cells the sensors have read free (so the path
+        can hop between two lanes, not only follow them). None if no such position is in reach.
+        """
+        start = (self.pos, self.heading)
+        cost = {start: 0}
+        prev: dict[tuple[tuple[int, int], int], tuple[tuple[tuple[int, int], int], int | None] | None] = {start: None}
+        heap = [(0, 0, start, True)]
+        checked: dict[tuple[int, int], bool] = {}
+        tick = 0
+        while heap:
+            g, _, state, on_trail = heapq.heappop(heap)
+            if g > cost[state]:
+                continue
+            c, h = state
+            nexts = [((c, (h + 1) % 8), None, on_trail), ((c, (h - 1) % 8), None, on_trail)]
+            q = (c[0] + self.moves[h][0], c[1] + self.moves[h][1])
+            if q in self.visited:
+                nexts.append(((q, h), h, True))
+            elif on_trail:
+                hit = checked.get(q)
+                if hit is None:
+                    status = self.status(q)
+                    ok = (status > 0 or not known) and self.useful(q, gain)
+                    hit = checked[q] = bool(ok and (not region or self.starts_region(q)))
+                    if not hit and status <= 0:
+                        checked[q] = False
+                if hit:
+                    prev[(q, h)] = (state, h)
+                    return self._headings(prev, (q, h))
+                if self.status(q) > 0:  # a known-free cell next to the trail: a hop
+                    nexts.append(((q, h), h, False))
+            for nstate, move, trail in nexts:
+                if move is None and nstate[0] != c:
+                    continue
+                ng = g + 1
+                if ng < cost.get(nstate, 1 << 30):
+                    cost[nstate] = ng
+                    prev[nstate] = (state, move)
+                    tick += 1
+                    heapq.heappush(heap, (ng, tick, nstate, trail))
+        return None
+
+    @staticmethod
+    def _headings(prev: dict, end: tuple[tuple[int, int], int]) -> list[int]:
+        """The forward moves (their headings) on the way to ``end``; rotations in between are :meth:`go`'s."""
+        out = []
+        step = prev[end]
+        while step is not None:
+            state, move = step
+            if move is not None:
+                out.append(move)
+            step = prev[state]
+        return out[::-1]

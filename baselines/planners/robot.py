@@ -1,0 +1,240 @@
+"""What every on-line planner shares: its own map, built from the three readings and its path, and its moves.
+
+A planner knows its pose (``info["position"]``, ``info["heading"]``, through
+:class:`~baselines.planners.pose.PoseObservation`) and its own hardware (robot
+radius, step length, sensor ranges), nothing of the layout. From them it keeps:
+
+* ``swept``: the pixels its own footprints have covered (exact: it knows where it has been);
+* ``known``: per pixel, as a possible centre of the robot, +1 free (visited, or read free by a
+  sensor), -1 blocked (a bump, or a ``close`` reading), 0 unknown.
+
+Planners are written as generators of actions (:meth:`Planner.plan`): ``yield
+action`` hands one action to the env, and the code after it sees the new pose.
+When the plan ends before the episode does (nothing left it can reach), the
+robot falls back to a random bounce, so an episode always ends by the goal or
+the time limit.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Generator, Iterable
+from typing import Any
+
+import numpy as np
+
+from sweep_env.geometry import HEADING_DIRS, disk_offsets, lattice_moves
+from sweep_env.sensors import CLOSE, FAR, decode_obs
+
+FORWARD, LEFT, RIGHT = 0, 1, 2
+Cell = tuple[int, int]
+Actions = Generator[int, None, Any]
+
+
+class Canvas:
+    """The planner's map: 2-D layers around the start that grow when the robot goes beyond them (the field's size
+    is unknown). ``swept`` (bool) and ``known`` (int8) share one offset: planner coordinate 0 is index ``off``."""
+
+    def __init__(self, size: int = 256) -> None:
+        self.swept = np.zeros((size, size), dtype=bool)
+        self.known = np.zeros((size, size), dtype=np.int8)
+        self.off = size // 2
+
+    def ensure(self, x: int, y: int, margin: int) -> None:
+        lo, hi = min(x, y) - margin + self.off, max(x, y) + margin + self.off
+        n = self.swept.shape[0]
+        if lo >= 0 and hi < n:
+            return
+        grow = max(n, 2 * (max(-lo, hi - n + 1) + margin))
+        for name in ("swept", "known"):
+            old = getattr(self, name)
+            big = np.zeros((n + 2 * grow, n + 2 * grow), dtype=old.dtype)
+            big[grow : grow + n, grow : grow + n] = old
+            setattr(self, name, big)
+        self.off += grow
+
+
+class Planner:
+    """Base of the on-line coverage planners: pose, map, sensing, moves, the generator machinery.
+
+    ``robot_radius``, ``step_length``, ``close_range`` and ``far_range`` are
+    the robot's own hardware (SweepField-v0's defaults); ``seed`` seeds only
+    the fallback bounce.
+    """
+
+    def __init__(
+        self,
+        robot_radius: int = 10,
+        step_length: int = 10,
+        close_range: float = 20.0,
+        far_range: float = 60.0,
+        seed: int | None = None,
+    ) -> None:
+        self.r = robot_radius
+        self.moves = lattice_moves(step_length)
+        fp = np.array(disk_offsets(robot_radius))
+        self._fp_x, self._fp_y = fp[:, 0], fp[:, 1]
+        self.gain_max = len(self._crescent(self.moves[0]))
+        # Sensor classes in lattice cell steps k (the footprint touches an obstacle after k steps, the
+        # reading is (k - 1/2) * scale px): close k <= kc, far kc < k <= kf, none k > kf.
+        self._limits = {}
+        for h in range(8):
+            scale = math.sqrt(2.0) if HEADING_DIRS[h][0] and HEADING_DIRS[h][1] else 1.0
+            kc = math.ceil(close_range / scale + 0.5) - 1
+            kf = math.ceil(far_range / scale + 0.5) - 1
+            self._limits[h] = (kc, kf)
+        self.seed = seed
+        self.rng = random.Random(seed)
+
+    def _crescent(self, move: Cell) -> list[Cell]:
+        a = set(disk_offsets(self.r))
+        return [(x + move[0], y + move[1]) for x, y in a if (x + move[0], y + move[1]) not in a]
+
+    # ------------------------------------------------------------ Policy
+    def begin_episode(self, obs: dict[str, Any]) -> None:
+        x, y = obs["position"]
+        self.origin = (math.floor(x), math.floor(y))
+        self.map = Canvas()
+        self.visited: set[Cell] = set()
+        self.bumps = 0
+        self._observe(obs)
+        self._actions = self._run()
+        self._fresh = True  # begin_episode has seen the first observation
+
+    def act(self, obs: dict[str, Any]) -> int:
+        if not self._fresh:
+            self._observe(obs)
+        self._fresh = False
+        return next(self._actions)
+
+    def observe(self, reward: float, next_obs: Any, terminated: bool, truncated: bool) -> None:
+        pass
+
+    # ------------------------------------------------------------ the plan
+    def plan(self) -> Actions:
+        """The planner's algorithm: yields actions; returns when it has nothing left to sweep."""
+        raise NotImplementedError
+
+    def _run(self) -> Actions:
+        yield from self.plan()
+        while True:  # nothing left in reach: bounce at random until the episode ends
+            while self.forward_reading() < CLOSE:
+                yield FORWARD
+            for _ in range(self.rng.randint(1, 7)):
+                yield LEFT
+
+    # ------------------------------------------------------------ pose and map
+    def _observe(self, obs: dict[str, Any]) -> None:
+        x, y = obs["position"]
+        self.pos: Cell = (math.floor(x) - self.origin[0], math.floor(y) - self.origin[1])
+        self.heading: int = int(obs["heading"])
+        self.readings = decode_obs(obs["obs"])
+        px, py = self.pos
+        m = self.map
+        m.ensure(px, py, 2 * self.r + 70)  # the rays reach 60 px, the footprint r
+        o = m.off
+        m.swept[self._fp_y + py + o, self._fp_x + px + o] = True
+        m.known[py + o, px + o] = 1
+        self.visited.add(self.pos)
+        h = self.heading
+        for d, reading in zip((h, (h + 2) % 8, (h - 2) % 8), self.readings[:3], strict=True):
+            self._read(d, reading)
+
+    def _read(self, d: int, reading: int) -> None:
+        """What one sensor's reading tells of the centres along its ray (exact free cells, a likely blocked one)."""
+        kc, kf = self._limits[d]
+        dx, dy = HEADING_DIRS[d]
+        first = 1 if reading == CLOSE else kc + 1 if reading == FAR else kf + 1  # the first step that may touch
+        px, py = self.pos
+        o, a = self.map.off, self.map.known
+        j = np.arange(1, first)
+        line = a[py + o + dy * j, px + o + dx * j]
+        a[py + o + dy * j, px + o + dx * j] = np.where(line < 0, line, 1)  # a bump outranks a reading
+        if reading == CLOSE:  # the footprint touches within kc steps, and an obstacle spans >= 2r + 1 steps
+            bx, by = px + dx * kc, py + dy * kc
+            if a[by + o, bx + o] == 0:
+                a[by + o, bx + o] = -1
+
+    def status(self, c: Cell) -> int:
+        """+1 known free, -1 known blocked, 0 unknown (also anywhere the map has not reached yet)."""
+        o, n = self.map.off, self.map.known.shape[0]
+        x, y = c[0] + o, c[1] + o
+        return int(self.map.known[y, x]) if 0 <= x < n and 0 <= y < n else 0
+
+    def gain(self, c: Cell) -> int:
+        """Pixels the footprint at ``c`` would add to what the robot has swept (all free if ``c`` is)."""
+        m = self.map
+        m.ensure(c[0], c[1], self.r + 1)
+        o = m.off
+        return int(np.count_nonzero(~m.swept[self._fp_y + c[1] + o, self._fp_x + c[0] + o]))
+
+    def forward_reading(self) -> int:
+        return self.readings.front
+
+    # ------------------------------------------------------------ moves
+    def target(self, h: int) -> Cell:
+        """Where a forward move along ``h`` would put the robot now."""
+        return self.pos[0] + self.moves[h][0], self.pos[1] + self.moves[h][1]
+
+    def turn_to(self, h: int) -> Actions:
+        """Rotate the shorter way until the heading is ``h``."""
+        while self.heading != h:
+            yield LEFT if (h - self.heading) % 8 <= 4 else RIGHT
+
+    def go(self, h: int) -> Generator[int, None, bool]:
+        """Face ``h`` and move forward once; True if the robot moved. A bump marks the target blocked."""
+        yield from self.turn_to(h)
+        goal, before = self.target(h), self.pos
+        yield FORWARD
+        if self.pos == before:
+            self.bumps += 1
+            self.map.ensure(goal[0], goal[1], 1)
+            self.map.known[goal[1] + self.map.off, goal[0] + self.map.off] = -1
+            return False
+        return True
+
+    def route(
+        self, goals: set[Cell], through: set[Cell], headings: tuple[int, ...] = tuple(range(8))
+    ) -> list[int] | None:
+        """Shortest path (in moves) from the robot to any of ``goals``, through cells of ``through``.
+
+        Breadth-first over the robot's own moves; returns the headings to follow, or None.
+        """
+        start = self.pos
+        if start in goals:
+            return []
+        prev: dict[Cell, tuple[Cell, int] | None] = {start: None}
+        frontier = [start]
+        while frontier:
+            nxt = []
+            for c in frontier:
+                for h in headings:
+                    q = (c[0] + self.moves[h][0], c[1] + self.moves[h][1])
+                    if q in prev:
+                        continue
+                    if q in goals:
+                        prev[q] = (c, h)
+                        return self._unwind(prev, q)
+                    if q in through:
+                        prev[q] = (c, h)
+                        nxt.append(q)
+            frontier = nxt
+        return None
+
+    @staticmethod
+    def _unwind(prev: dict[Cell, tuple[Cell, int] | None], end: Cell) -> list[int]:
+        out = []
+        step = prev[end]
+        while step is not None:
+            c, h = step
+            out.append(h)
+            step = prev[c]
+        return out[::-1]
+
+    def follow(self, headings: Iterable[int]) -> Generator[int, None, bool]:
+        """Move along a path given as headings; stops at the first bump (False)."""
+        for h in headings:
+            if not (yield from self.go(h)):
+                return False
+        return True
