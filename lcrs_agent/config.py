@@ -13,6 +13,12 @@ class LCRSConfig:
     """Learning parameters. Table II gives alpha, gamma, tau, N, L_max, C1, C2, beta1, beta2.
 
     The rest are choices the paper leaves open (docs/paper-notes.md).
+
+    The defaults assume the paper's dense rewards in [-1, 1] (eq. 3): with gamma = 0.9 returns span about
+    -10 to +10, ``tau`` = 0.5 separates actions a few return units apart, and ``c1`` = ``c2`` = 4 ask a new
+    macro to beat its parts by 4 return units. For other rewards choose ``tau`` about a tenth to a fifth of
+    the return difference between a good and a bad action in one state (FrozenLake's 0/1 goal reward needs
+    0.1, examples/other_envs.py), and scale ``c1``, ``c2`` the same way, or no macro is ever generated.
     """
 
     alpha: float = 0.1

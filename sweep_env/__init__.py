@@ -35,6 +35,21 @@ ENV_ID = "SweepField-v0"
 # and still bounds a stuck learner's episode.
 MAX_EPISODE_STEPS = 100_000
 
+
+def parallel_env(n_robots: int = 2, **kwargs):
+    """Several robots on one field: a PettingZoo ``ParallelEnv`` (:mod:`sweep_env.multi`; the ``multi`` extra)."""
+    from sweep_env.multi import parallel_env as make
+
+    return make(n_robots, **kwargs)
+
+
+def aec_env(n_robots: int = 2, **kwargs):
+    """The multi-robot env as a PettingZoo AEC env (:mod:`sweep_env.multi`; the ``multi`` extra)."""
+    from sweep_env.multi import aec_env as make
+
+    return make(n_robots, **kwargs)
+
+
 if ENV_ID not in registry:  # idempotent: safe to import twice, and in subprocesses
     register(id=ENV_ID, entry_point="sweep_env.env:SweepFieldEnv", max_episode_steps=MAX_EPISODE_STEPS)
 
@@ -53,7 +68,9 @@ __all__ = [
     "Observation",
     "SweepConfig",
     "SweepFieldEnv",
+    "aec_env",
     "decode_obs",
     "describe_obs",
     "encode_obs",
+    "parallel_env",
 ]

@@ -126,6 +126,7 @@ class Field:
         self.y = [0.0] * n_robots
         self.heading = [cfg.start_heading] * n_robots
         self.swept = 0
+        self.shared_cells = 0
 
     def set_layout(self, lay: Layout) -> None:
         self.layout = lay
@@ -139,6 +140,9 @@ class Field:
         self.band = lay.band_steps.ravel()
         self.working_area = lay.working_area
         self.target = goal_cells(self.config.coverage_goal, lay.working_area)
+        if self.n > 1:
+            self.owner = np.full(self.ncells, -1, dtype=np.int8)
+            self.shared = np.zeros(self.ncells, dtype=bool)
 
     def reset(self, poses: list[tuple[int, int, int]]) -> list[int]:
         """Unsweep the field, place robot i at padded (row, col) with a heading, sweep the start footprints.
@@ -147,14 +151,15 @@ class Field:
         """
         lay = self.layout
         np.copyto(self.state, self.template)
-        self.swept = 0
-        gains = []
+        self.swept = self.shared_cells = 0
+        if self.n > 1:
+            self.owner.fill(-1)
+            self.shared.fill(False)
         for i, (row, col, h) in enumerate(poses):
             self.cell[i] = lay.flat(row, col)
             self.x[i], self.y[i] = col - lay.pad + 0.5, row - lay.pad + 0.5
             self.heading[i] = h
-            gains.append(self.sweep(self.cell[i]))
-        return gains
+        return [self.sweep(self.cell[i], i) for i in range(len(poses))]
 
     @property
     def coverage(self) -> float:
@@ -162,13 +167,26 @@ class Field:
         return self.swept / self.working_area
 
     # ------------------------------------------------------------- motion
-    def sweep(self, cell: int) -> int:
-        """Mark the footprint at ``cell`` swept; return the number of newly swept cells (Delta S_t in cells)."""
+    def sweep(self, cell: int, i: int = 0) -> int:
+        """Robot ``i`` sweeps its footprint at ``cell``; returns the cells newly swept (Delta S_t in cells).
+
+        With several robots the field also keeps, per cell, the robot that swept it first and whether another
+        robot has swept it since (``shared_cells``: the overlap between robots).
+        """
         offsets, lo = self.body.footprint
         window = self.state[cell + lo :]
-        gain = int(_count_nonzero(window.take(offsets) == UNSWEPT))
+        v = window.take(offsets)
+        fresh = v == UNSWEPT
+        gain = int(_count_nonzero(fresh))
         window.put(offsets, SWEPT)
         self.swept += gain
+        if self.n > 1:
+            owners, shared = self.owner[cell + lo :], self.shared[cell + lo :]
+            mine = owners.take(offsets)
+            again = ~fresh & (mine != i) & ~shared.take(offsets)  # swept before, by another robot
+            owners.put(offsets[fresh], i)
+            shared.put(offsets[again], True)
+            self.shared_cells += int(_count_nonzero(again))
         return gain
 
     def free(self, i: int, cell: int) -> bool:
@@ -208,7 +226,7 @@ class Field:
         if not self.free(i, cell):
             return 0, True
         self.x[i], self.y[i], self.cell[i] = nx, ny, cell
-        return self.sweep(cell), False
+        return self.sweep(cell, i), False
 
     def rotate(self, i: int, turn: int) -> None:
         """Rotate robot ``i`` by ``turn`` * 45 degrees (+1 left, -1 right)."""
@@ -269,3 +287,24 @@ class Field:
         if sweepable == 0:
             return 1.0
         return (sweepable - _count_nonzero(v == UNSWEPT)) / sweepable
+
+    def observe(self, i: int, rng: np.random.Generator) -> tuple[int, list[float], float]:
+        """Robot ``i``'s observation (the 54-state code), its three sensor distances (px) and S'_t.
+
+        The readings bucket the distances (with ``sensor_noise`` added); alpha is eq. (2), misread with
+        probability ``swept_flip_prob``. Noise is drawn from ``rng`` only when it is on.
+        """
+        cfg = self.config
+        h = self.heading[i]
+        kf, kl, kr = self.sensor_steps(i)
+        d = [self.distance(kf, h), self.distance(kl, (h + 2) % 8), self.distance(kr, (h - 2) % 8)]
+        if cfg.sensor_noise:
+            noise = rng.normal(0.0, cfg.sensor_noise, size=3)
+            d = [d[k] + float(noise[k]) for k in range(3)]
+        cr, fr = cfg.close_range, cfg.far_range
+        rd = [2 if x < cr else 1 if x < fr else 0 for x in d]  # close, far, none
+        fs = self.front_swept(i)
+        alpha = 1 if fs >= cfg.theta else 0  # eq. (2)
+        if cfg.swept_flip_prob and rng.random() < cfg.swept_flip_prob:
+            alpha = 1 - alpha
+        return ((rd[0] * 3 + rd[1]) * 3 + rd[2]) * 2 + alpha, d, fs

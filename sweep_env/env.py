@@ -149,20 +149,8 @@ class SweepFieldEnv(gym.Env):
         self.field.set_layout(lay)
 
     def _observe(self, gain: int, gain_max: int, collided: bool) -> tuple[int, dict[str, Any]]:
-        cfg, f = self.config, self.field
-        h = f.heading[0]
-        kf, kl, kr = f.sensor_steps(0)
-        d = [f.distance(kf, h), f.distance(kl, (h + 2) % 8), f.distance(kr, (h - 2) % 8)]
-        if cfg.sensor_noise:
-            noise = self.np_random.normal(0.0, cfg.sensor_noise, size=3)
-            d = [d[i] + float(noise[i]) for i in range(3)]
-        cr, fr = cfg.close_range, cfg.far_range
-        rd = [2 if x < cr else 1 if x < fr else 0 for x in d]  # close, far, none
-        fs = f.front_swept(0)
-        alpha = 1 if fs >= cfg.theta else 0  # eq. (2)
-        if cfg.swept_flip_prob and self.np_random.random() < cfg.swept_flip_prob:
-            alpha = 1 - alpha
-        obs = ((rd[0] * 3 + rd[1]) * 3 + rd[2]) * 2 + alpha
+        f = self.field
+        obs, d, fs = f.observe(0, self.np_random)
         area = f.working_area
         info = {
             "coverage": f.swept / area,
@@ -171,7 +159,7 @@ class SweepFieldEnv(gym.Env):
             "gain_max": gain_max,
             "front_swept": float(fs),
             "position": np.array((f.x[0], f.y[0])),
-            "heading": h,
+            "heading": f.heading[0],
             "distances": np.array(d),
             "collided": collided,
             "lower_bound_steps": self.lower_bound_steps,

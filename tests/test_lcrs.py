@@ -401,3 +401,17 @@ def test_learning_happens_on_a_small_fixed_field():
     steps = [r.steps for r in train(env, agent, 60, seed=0)]
     first, last = np.mean(steps[:10]), np.mean(steps[-10:])
     assert last < 0.8 * first, (first, last)
+
+
+def test_lcrs_learns_frozen_lake_with_a_temperature_that_fits_its_rewards():
+    """examples/other_envs.py: the paper's tau = 0.5 assumes returns of several units; FrozenLake's are below 1."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parent.parent / "examples" / "other_envs.py"
+    spec = importlib.util.spec_from_file_location("other_envs", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    assert example.learn_frozen_lake(0.1, 1000, seed=0) == (1.0, 1.0)
+    assert example.learn_frozen_lake(0.1, 1000, seed=1)[1] >= 0.9
+    assert example.learn_frozen_lake(0.5, 1000, seed=0)[1] < 0.5  # what the README warns of

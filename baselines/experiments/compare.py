@@ -137,11 +137,12 @@ def summary_markdown(summaries: list[AgentSummary], header: str, episodes: int, 
     last = summaries[0].last if summaries else 100
     window = f"episodes {episodes - last}-{episodes - 1}" if last < episodes else f"all {episodes} episodes"
     longs = long_goals(goal)
+    sb3 = f"; SB3: its last {last} training episodes" if any(REGISTRY[s.agent].kind == "sb3" for s in summaries) else ""
     lines = [
         header,
         "",
         f"T80 is the mean steps to the goal ({goal:.0%} coverage) over each run's last {min(last, episodes)} "
-        f"learning episodes ({window}; SB3: its last {last} training episodes), then over trials; path, rotations, "
+        f"learning episodes ({window}{sb3}), then over trials; path, rotations, "
         "blocked moves and overlap (docs/metrics.md) are means over the same episodes. A cut episode counts "
         "with the steps of the time limit.",
         "",

@@ -117,7 +117,8 @@ def summarize(records: list[TrialRecord], last: int = 100, reference: str = "heu
         per_all = [window_mean(r, 0, len(r.episodes)) for r in recs]
         done = [e["terminated"] for r in recs for e in r.episodes]
         evals = [e["steps"] for r in recs for e in r.eval_episodes]
-        lower = float(np.mean([r.lower_bound_steps for r in recs]))
+        lower = _mean([r.lower_bound_steps for r in recs])
+        lower = float("nan") if lower is None else lower
         metrics = episode_metrics(recs, last)
         (t90, r90), (t99, r99) = time_to(recs, 0.9, last), time_to(recs, 0.99, last)
         s = AgentSummary(

@@ -111,6 +111,10 @@ class Plan:
     """Experiment 4: the readings of the open choices, each run at ``sens_thetas`` with ``sens_trials`` trials."""
     sens_trials: int = 5
     sens_thetas: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
+    multi_agents: tuple[str, ...] = ("lcrs", "lcrs_shared", "random_bounce")
+    """Experiment 5: teams of ``multi_robots`` robots of each of these, ``multi_trials`` trials, theta = 100 %."""
+    multi_robots: tuple[int, ...] = (1, 2, 3, 4)
+    multi_trials: int = 5
 
     @property
     def window(self) -> tuple[int, int]:
@@ -122,7 +126,9 @@ class Plan:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Plan:
-        tuples = {k: tuple(d[k]) for k in ("thetas", "readings", "sens_thetas") if k in d}
+        tuples = {
+            k: tuple(d[k]) for k in ("thetas", "readings", "sens_thetas", "multi_agents", "multi_robots") if k in d
+        }
         return cls(**{**d, **tuples})
 
 
@@ -137,6 +143,9 @@ QUICK = Plan(
     readings=("default", "front_field=footprint"),
     sens_trials=3,
     sens_thetas=(0.0, 0.5, 1.0),
+    multi_agents=("lcrs", "random_bounce"),
+    multi_robots=(1, 2),
+    multi_trials=2,
 )
 
 
@@ -176,12 +185,20 @@ def sensitivity_runs(plan: Plan) -> list[tuple[Reading, str, float, RunSpec]]:
     return out
 
 
-STAGES = ("paper", "deep", "sensitivity")
+STAGES = ("paper", "deep", "sensitivity", "multi")
+
+
+def team_spec(plan: Plan, agent: str, robots: int, trial: int) -> RunSpec:
+    """A team's run at theta = 100 %; a team of one is the single robot's run of experiments 1-3 (shared LCRS
+    with one robot is LCRS)."""
+    if robots == 1:
+        return lcrs_spec(plan, 1.0, trial) if agent.startswith("lcrs") else heuristic_spec(plan, agent, trial)
+    return RunSpec(agent, trial, plan.episodes, {**plan.env_kwargs, "theta": 1.0}, robots=robots)
 
 
 def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
-    """(setting label, run) per stage: 'paper' (experiments 1-3 without SB3), 'deep' (DQN, PPO) and
-    'sensitivity' (experiment 4)."""
+    """(setting label, run) per stage: 'paper' (experiments 1-3 without SB3), 'deep' (DQN, PPO),
+    'sensitivity' (experiment 4) and 'multi' (experiment 5, several robots)."""
     paper: list[tuple[str, RunSpec]] = []
     for theta in plan.thetas:
         paper += [(f"exp1 theta={theta:.2f}", lcrs_spec(plan, theta, t)) for t in range(plan.trials)]
@@ -207,7 +224,13 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
                 )
             )
     sens = [(f"exp4 {r.name} {v} theta={th:.2f}", spec) for r, v, th, spec in sensitivity_runs(plan)]
-    return {"paper": paper, "deep": deep, "sensitivity": sens}
+    multi = [
+        (f"exp5 {a} robots={k}", team_spec(plan, a, k, t))
+        for a in plan.multi_agents
+        for k in plan.multi_robots
+        for t in range(plan.multi_trials)
+    ]
+    return {"paper": paper, "deep": deep, "sensitivity": sens, "multi": multi}
 
 
 # ---------------------------------------------------------------- analysis

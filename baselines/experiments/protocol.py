@@ -67,6 +67,8 @@ def _episode(res: EpisodeResult, curve: bool) -> dict[str, Any]:
     }
     if hasattr(res, "applications"):
         out["applications"] = res.applications
+    if hasattr(res, "robot_overlap"):
+        out["robot_overlap"] = round(res.robot_overlap, 5)
     if curve and res.curve is not None:
         out["curve"] = [round(c, 5) for c in res.curve]
     return out
@@ -126,10 +128,10 @@ def run_trial(
     """
     spec = entry(agent)
     agent_kwargs = dict(agent_kwargs or {})
-    if robots != 1:
-        raise ValueError(f"robots={robots}: the multi-robot protocol is not available yet")
     if agent_kwargs and spec.kind not in ("lcrs", "sb3"):
         raise ValueError(f"{agent} takes no agent_kwargs, got {sorted(agent_kwargs)}")
+    if robots != 1:
+        return _run_team_trial(spec, trial, episodes, trial_env_kwargs(env_kwargs or {}, trial), agent_kwargs, robots)
     kwargs = trial_env_kwargs(env_kwargs or {}, trial)
     video_kwargs = {
         **kwargs,
@@ -200,3 +202,51 @@ def run_trial(
 def window_mean(rec: TrialRecord, lo: int, hi: int) -> float:
     """Mean steps over episodes lo..hi-1 of one run."""
     return float(np.mean([e["steps"] for e in rec.episodes[lo:hi]]))
+
+
+def _run_team_trial(
+    spec: Any, trial: int, episodes: int, kwargs: dict[str, Any], agent_kwargs: dict[str, Any], robots: int
+) -> TrialRecord:
+    """Trial ``trial`` of a team of ``robots`` (the multi-robot stage): the same protocol through the team runner."""
+    import sweep_env
+    from baselines.planners.pose import with_pose
+    from lcrs_agent.team import make_lcrs_team, robot_seed, run_team_episode, train_team
+
+    t0 = time.perf_counter()
+    seed = trial
+    env_kwargs = dict(kwargs)
+    if "max_episode_steps" in env_kwargs:  # the team's step limit
+        env_kwargs["max_cycles"] = env_kwargs.pop("max_episode_steps")
+    views = None
+    if spec.kind == "lcrs":
+        env, policies = make_lcrs_team(
+            spec.target, robots, shared=spec.shared, seed=seed, agent_config=agent_kwargs, **env_kwargs
+        )
+    elif spec.kind in ("fixed", "planner"):
+        env = sweep_env.parallel_env(robots, **env_kwargs)
+        if spec.kind == "planner":
+            cfg = env.config
+            hardware = {k: getattr(cfg, k) for k in ("robot_radius", "step_length", "close_range", "far_range")}
+            policies = [spec.target(seed=robot_seed(seed, i), **hardware) for i in range(robots)]
+            views = [with_pose] * robots
+        else:
+            policies = [spec.target(robot_seed(seed, i)) for i in range(robots)]
+    else:
+        raise ValueError(f"{spec.name} has no multi-robot version (robots={robots})")
+    if views is None:
+        results = train_team(env, policies, episodes, seed=seed, curve_every=CURVE_EVERY)
+    else:
+        results = [
+            run_team_episode(env, policies, seed=episode_seed(seed, e), curve_every=CURVE_EVERY, views=views)
+            for e in range(episodes)
+        ]
+    return TrialRecord(
+        agent=spec.name,
+        trial=trial,
+        layout_seed=kwargs.get("layout_seed"),
+        seed=seed,
+        episodes=_episodes(results, len(results) - CURVE_EPISODES),
+        lower_bound_steps=results[0].lower_bound_steps if results else None,
+        budget_steps=sum(r.steps for r in results),
+        seconds=time.perf_counter() - t0,
+    )

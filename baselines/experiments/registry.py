@@ -27,12 +27,15 @@ class AgentEntry:
     kind: str
     target: str | Callable[[int], Any]
     description: str
+    shared: bool = False
+    """LCRS with several robots: one set of macros and values for the team (one robot: plain LCRS)."""
 
 
 REGISTRY: dict[str, AgentEntry] = {
     e.name: e
     for e in (
         AgentEntry("lcrs", "lcrs", "lcrs", "LCRS: SARSA with macro actions, 54 states"),
+        AgentEntry("lcrs_shared", "lcrs", "lcrs", "LCRS, several robots sharing one set of macros and values", True),
         AgentEntry("sarsa_s", "lcrs", "sarsa_s", "SARSA, 54 states, no macros"),
         AgentEntry("sarsa_m", "lcrs", "sarsa_m", "SARSA with macros, 27 states (no alpha)"),
         AgentEntry("sarsa", "lcrs", "sarsa", "SARSA, 27 states, no macros"),

@@ -34,6 +34,7 @@ from baselines.experiments.plan import (
     lcrs_spec,
     plan_runs,
     spearman,
+    team_spec,
 )
 from baselines.experiments.plots import plot_coverage_curves, plot_step_curves, save_figure
 from baselines.experiments.protocol import TrialRecord, window_mean
@@ -467,6 +468,74 @@ def experiment4(ctx: Context) -> list[str]:
     return md
 
 
+def experiment5(ctx: Context) -> list[str]:
+    """Several robots: team steps to the goal, the speed-up over one robot, and the overlap between robots."""
+    plan = ctx.plan
+    if len(plan.multi_robots) < 2 or not plan.multi_agents:
+        return []
+    plt = _pyplot()
+    lo, hi = ctx.window
+    rows, curves = [], {}
+    for agent in plan.multi_agents:
+        base = None
+        for k in plan.multi_robots:
+            recs = ctx.records([team_spec(plan, agent, k, t) for t in range(plan.multi_trials)])
+            if not recs:
+                continue
+            per = [window_mean(r, lo, hi) for r in recs]
+            mean = float(np.mean(per))
+            overlap = [e.get("robot_overlap", 0.0) for r in recs for e in r.episodes[lo:hi]]
+            if k == 1:
+                base = mean
+            speed = base / mean if base else float("nan")
+            rows.append((agent, k, mean, float(np.std(per)), speed, float(np.mean(overlap)), len(recs)))
+            curves.setdefault(agent, []).append((k, speed))
+    if not rows:
+        return []
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    ks = list(plan.multi_robots)
+    ax.plot(ks, ks, color="k", ls="--", lw=1, label="ideal: k")
+    for agent, pts in curves.items():
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=agent)
+    ax.set_xlabel("robots k")
+    ax.set_ylabel("speed-up: team steps with 1 robot / with k")
+    ax.set_title("Experiment 5: sweeping with several robots")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, ctx.figs / "multi_speedup.png")
+    md = [
+        "## Experiment 5: several robots",
+        "",
+        f"Teams of k robots on one field (`sweep_env.parallel_env`, docs/multi.md), theta = 100 %, "
+        f"{plan.multi_trials} trials (trial i: layout seed i), {plan.episodes} episodes; team steps to the goal, "
+        f"mean over episodes {lo}-{hi - 1} then over trials. The speed-up is the team steps of one robot over "
+        "those of k (ideal: k); the overlap between robots is the share of swept cells that more than one robot "
+        "swept. `lcrs`: one agent per robot; `lcrs_shared`: every robot updates one set of macros and values. "
+        "With one robot both are LCRS of experiments 1-2.",
+        "",
+        "![speed-up](figures/multi_speedup.png)",
+        "",
+        "| agent | robots | team steps | std over trials | speed-up | speed-up / k | overlap between robots |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        *[
+            f"| {a} | {k} | {m:.0f} | {sd:.0f} | {sp:.2f} | {sp / k:.2f} | {ov:.1%} |"
+            for a, k, m, sd, sp, ov, _ in rows
+        ],
+        "",
+    ]
+    best = {a: max((r for r in rows if r[0] == a), key=lambda r: r[1]) for a in curves}
+    ctx.findings.append(
+        "Several robots (the paper's future work): with "
+        + "; ".join(
+            f"{a}, {r[1]} robots take {r[2]:.0f} team steps, a speed-up of {r[4]:.2f} (ideal {r[1]}), "
+            f"{r[5]:.0%} of the swept cells swept by more than one"
+            for a, r in best.items()
+        )
+        + "."
+    )
+    return md
+
+
 def cut_table(ctx: Context) -> list[str]:
     """Episodes cut by the time limit, over every run of the plan (shared runs counted once)."""
     cut: dict[str, list[int]] = {}
@@ -544,7 +613,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
     load = functools.cache(partial(load_result, run_dir / "runs"))  # sections share runs: read each file once
     ctx = Context(plan, run_dir, figs, load)
     md = header(ctx, timing)
-    for section in (experiment1, experiment2, experiment3, fig6, experiment4, cut_table, discussion):
+    for section in (experiment1, experiment2, experiment3, fig6, experiment4, experiment5, cut_table, discussion):
         md += section(ctx)
     text = "\n".join(md)
     write_text(dest / "REPRODUCTION.md", text)

@@ -154,7 +154,8 @@ class BAStar(Planner):
             nexts = [((c, (h + 1) % 8), None, on_trail), ((c, (h - 1) % 8), None, on_trail)]
             q = (c[0] + self.moves[h][0], c[1] + self.moves[h][1])
             if q in self.visited:
-                nexts.append(((q, h), h, True))
+                if self.passable(q):
+                    nexts.append(((q, h), h, True))
             elif on_trail:
                 hit = checked.get(q)
                 if hit is None:

@@ -27,14 +27,15 @@ class PoseObservation(gym.Wrapper):
             }
         )
 
-    @staticmethod
-    def _pose(obs: Any, info: dict[str, Any]) -> dict[str, Any]:
-        return {"obs": obs, "position": info["position"], "heading": info["heading"]}
-
     def reset(self, **kwargs: Any):
         obs, info = self.env.reset(**kwargs)
-        return self._pose(obs, info), info
+        return with_pose(obs, info), info
 
     def step(self, action: Any):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        return self._pose(obs, info), reward, terminated, truncated, info
+        return with_pose(obs, info), reward, terminated, truncated, info
+
+
+def with_pose(obs: Any, info: dict[str, Any]) -> dict[str, Any]:
+    """A planner's observation: the env's one and the robot's pose from ``info`` (also a team runner's view)."""
+    return {"obs": int(obs), "position": info["position"], "heading": info["heading"]}

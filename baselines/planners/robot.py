@@ -98,6 +98,8 @@ class Planner:
         self.map = Canvas()
         self.visited: set[Cell] = set()
         self.bumps = 0
+        self.t = 0  # steps this episode
+        self.recent: dict[Cell, int] = {}  # visited cells bumped into lately: another robot stood there
         self._observe(obs)
         self._actions = self._run()
         self._fresh = True  # begin_episode has seen the first observation
@@ -106,6 +108,7 @@ class Planner:
         if not self._fresh:
             self._observe(obs)
         self._fresh = False
+        self.t += 1
         return next(self._actions)
 
     def observe(self, reward: float, next_obs: Any, terminated: bool, truncated: bool) -> None:
@@ -189,10 +192,18 @@ class Planner:
         yield FORWARD
         if self.pos == before:
             self.bumps += 1
-            self.map.ensure(goal[0], goal[1], 1)
-            self.map.known[goal[1] + self.map.off, goal[0] + self.map.off] = -1
+            if goal in self.visited:  # it was free: something that moves stood there (another robot)
+                self.recent[goal] = self.t
+            else:
+                self.map.ensure(goal[0], goal[1], 1)
+                self.map.known[goal[1] + self.map.off, goal[0] + self.map.off] = -1
             return False
         return True
+
+    def passable(self, c: Cell) -> bool:
+        """Whether a path may go through visited cell ``c``: not if the robot bumped into it in the last 20 steps."""
+        bumped = self.recent.get(c)
+        return bumped is None or self.t - bumped > 20
 
     def route(
         self, goals: set[Cell], through: set[Cell], headings: tuple[int, ...] = tuple(range(8))
@@ -216,7 +227,7 @@ class Planner:
                     if q in goals:
                         prev[q] = (c, h)
                         return self._unwind(prev, q)
-                    if q in through:
+                    if q in through and self.passable(q):
                         prev[q] = (c, h)
                         nxt.append(q)
             frontier = nxt

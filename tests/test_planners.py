@@ -1,0 +1,115 @@
+"""The on-line planners: they complete, their map holds only what they could sense, they survive noise."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from baselines.planners import BAStar, PoseObservation, SpiralSTC
+from lcrs_agent import Policy, run_episode
+from sweep_env import geometry
+
+
+def room_and_corridor() -> str:
+    """300 px: a room behind a 30 px door (the robot is 20 px wide), a dead-end corridor, two blocks."""
+    g = np.zeros((30, 30), dtype=bool)
+    g[2, 2:13] = g[12, 2:13] = True
+    g[2:13, 2] = g[2:13, 12] = True  # the room, cells 3-11
+    g[12, 6:9] = False  # its door
+    g[18, 14:30] = g[22, 14:30] = True  # the corridor, rows 19-21, closed by the east wall
+    g[5:9, 20:24] = True
+    g[25:28, 4:9] = True
+    return "\n".join("".join("#" if c else "." for c in row) for row in g)
+
+
+PLANNERS = [BAStar, SpiralSTC]
+
+
+def run(cls, seed: int = 0, **env_kwargs):
+    env = PoseObservation(gym.make("SweepField-v0", max_episode_steps=20_000, **env_kwargs))
+    planner = cls(seed=seed)
+    assert isinstance(planner, Policy)
+    return env, planner, run_episode(env, planner, seed=seed)
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+@pytest.mark.parametrize("layout_seed", [0, 1, 2])
+def test_planners_complete_random_layouts(cls, layout_seed):
+    env, planner, res = run(cls, layout_seed=layout_seed)
+    assert res.terminated and res.coverage >= 0.8
+    # Far better than a random walk (about 25 x the lower bound here), with few bumps.
+    assert res.steps < 5 * res.lower_bound_steps
+    assert res.blocked < 0.1 * res.steps
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_planners_go_through_a_narrow_door_and_into_a_dead_end(cls):
+    env, planner, res = run(cls, layout=room_and_corridor())
+    assert res.terminated and res.coverage >= 0.8
+    swept = env.unwrapped.swept_mask
+    assert swept[30:120, 30:120].mean() > 0.5  # the room behind the door
+    env, planner, res = run(cls, layout=room_and_corridor(), coverage_goal=0.85)
+    assert res.terminated
+    assert env.unwrapped.swept_mask[190:220, 140:300].mean() > 0.5  # the dead-end corridor
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+def test_the_map_holds_only_what_the_planner_could_sense(cls):
+    env = PoseObservation(gym.make("SweepField-v0", layout_seed=3, max_episode_steps=20_000))
+    planner = cls(seed=0)
+    obs, _ = env.reset(seed=0)
+    planner.begin_episode(obs)
+    done = False
+    while not done:
+        obs, _, term, trunc, _ = env.step(planner.act(obs))
+        done = term or trunc
+    planner.act(obs)  # let it see where the last move put it
+    lay = env.unwrapped.layout
+    m = planner.map
+    ox, oy = planner.origin
+    # Planner coordinates -> padded field cells.
+    ys, xs = np.nonzero(m.known)
+    fy, fx = ys - m.off + oy + lay.pad, xs - m.off + ox + lay.pad
+    inside = (fy >= 0) & (fy < lay.shape[0]) & (fx >= 0) & (fx < lay.shape[1])
+    assert inside.all()
+    free = m.known[ys, xs] > 0
+    # What it holds as free is free: its readings and its path tell the truth, noise-free.
+    assert lay.reach[fy[free], fx[free]].all()
+    # Everything it holds lies within the sensors' reach (60 px) of a cell it visited.
+    visited = np.zeros(lay.shape, dtype=bool)
+    for x, y in planner.visited:
+        visited[y + oy + lay.pad, x + ox + lay.pad] = True
+    near = geometry.dilate(np.pad(visited, 61), 61)[61:-61, 61:-61]  # dilate needs room at the edges
+    assert near[fy, fx].all()
+    # What it holds as swept is exactly what it swept.
+    sy, sx = np.nonzero(m.swept)
+    own = np.zeros(lay.shape, dtype=bool)
+    own[sy - m.off + oy + lay.pad, sx - m.off + ox + lay.pad] = True
+    p = lay.pad
+    assert np.array_equal(own[p:-p, p:-p] & lay.working[p:-p, p:-p], env.unwrapped.swept_mask)
+
+
+@pytest.mark.parametrize("cls", PLANNERS)
+@pytest.mark.parametrize(
+    "noise", [{"motion_noise": (1.0, 5.0)}, {"sensor_noise": 5.0}, {"swept_flip_prob": 0.3}], ids=str
+)
+def test_planners_survive_noise(cls, noise):
+    env = PoseObservation(gym.make("SweepField-v0", layout_seed=1, max_episode_steps=4000, **noise))
+    res = run_episode(env, cls(seed=0), seed=0)
+    assert res.steps <= 4000 and res.coverage > 0.3
+
+
+def test_pose_observation_passes_the_pose_and_nothing_else():
+    env = PoseObservation(gym.make("SweepField-v0", layout_seed=0))
+    obs, info = env.reset(seed=0)
+    assert set(obs) == {"obs", "position", "heading"}
+    assert obs["obs"] == env.unwrapped._observe(0, 190, False)[0] and tuple(obs["position"]) == (200.5, 200.5)
+    assert env.observation_space.contains(obs)
+    obs, *_ = env.step(0)
+    assert tuple(obs["position"]) == (210.5, 200.5) and obs["heading"] == 0
+
+
+def test_planner_arguments_are_checked():
+    with pytest.raises(ValueError, match="lane_gain must be in \\(0, 1\\]"):
+        BAStar(lane_gain=0)
