@@ -123,20 +123,26 @@ def overlap_table(radius: int) -> np.ndarray:
 def dilate(mask: np.ndarray, radius: int) -> np.ndarray:
     """Cells whose disk of ``radius`` (footprint shape) meets ``mask``.
 
-    Separable: a horizontal run test per row offset via prefix sums, then an OR
-    over the row offsets. Cells within ``radius`` of the array edge stay False
-    unless hit from inside; callers pad arrays so this never matters.
+    Separable: the mask dilated horizontally by each half-width the disk has
+    (grown one cell at a time, 2 shifted ORs per cell), then, per row offset,
+    the dilation of that row's half-width shifted into place. Cells beyond the
+    array's edge count as not in ``mask``.
     """
     h, w = mask.shape
-    cs = np.zeros((h, w + 1), dtype=np.int32)
-    np.cumsum(mask, axis=1, out=cs[:, 1:])
+    widths = disk_half_widths(radius)
+    runs = {}
+    cur = mask
+    for hw in range(max(widths) + 1):
+        if hw:
+            nxt = cur.copy()
+            nxt[:, 1:] |= cur[:, :-1]
+            nxt[:, :-1] |= cur[:, 1:]
+            cur = nxt
+        runs[hw] = cur  # any(mask[y, x - hw : x + hw + 1])
     out = np.zeros((h, w), dtype=bool)
-    for dy, hw in zip(range(-radius, radius + 1), disk_half_widths(radius), strict=True):
-        # run[y, x] = any(mask[y, x - hw : x + hw + 1]) for hw <= x < w - hw
-        run = np.zeros((h, w), dtype=bool)
-        run[:, hw : w - hw] = (cs[:, 2 * hw + 1 :] - cs[:, : w - 2 * hw]) > 0
-        # out[y, x] |= run[y + dy, x]
-        if dy >= 0:
+    for dy, hw in zip(range(-radius, radius + 1), widths, strict=True):
+        run = runs[hw]
+        if dy >= 0:  # out[y, x] |= run[y + dy, x]
             out[: h - dy] |= run[dy:]
         else:
             out[-dy:] |= run[: h + dy]
@@ -209,6 +215,19 @@ def flood_fill(free: np.ndarray, seed: tuple[int, int]) -> np.ndarray:
         count = new_count
 
 
+def euler4(free: np.ndarray) -> int:
+    """Euler number of ``free`` (4-connected components minus holes), by Gray's 2 x 2 quad counts.
+
+    ``free`` must be False on its border (the background is then one 8-connected set around it).
+    """
+    a, b, c, d = free[:-1, :-1], free[:-1, 1:], free[1:, :-1], free[1:, 1:]
+    n = a.astype(np.int8) + b + c + d
+    q1 = int(np.count_nonzero(n == 1))
+    q3 = int(np.count_nonzero(n == 3))
+    qd = int(np.count_nonzero((n == 2) & (a == d)))  # two on a diagonal
+    return (q1 - q3 + 2 * qd) // 4
+
+
 def lattice_reach(free: np.ndarray, seed: tuple[int, int], shifts: list[tuple[int, int]]) -> np.ndarray:
     """Cells reachable from ``seed`` by repeated cell ``shifts`` through ``free`` cells."""
     reached = np.zeros_like(free)
@@ -227,15 +246,24 @@ def lattice_reach(free: np.ndarray, seed: tuple[int, int], shifts: list[tuple[in
 
 
 def _steps_down(grid: np.ndarray) -> np.ndarray:
-    """``k[q, c]``: rows from row q down to the first True row below it in column c (int16)."""
+    """``k[q, c]``: rows from row q down to the first True row below it in column c (int16).
+
+    The first True row at or below each row is a suffix minimum down the columns, taken by doubling:
+    log2(rows) elementwise minima between two buffers, several times faster than ``np.minimum.accumulate``.
+    """
     rows = grid.shape[0]
     big = np.int16(np.iinfo(np.int16).max)
-    rev = np.arange(rows - 1, -1, -1, dtype=np.int16)[:, None]
-    nxt = np.where(grid[::-1], rev, big)
-    np.minimum.accumulate(nxt, axis=0, out=nxt)  # reversed: first True row at or below each row
-    nxt = nxt[::-1]
-    k = np.empty(grid.shape, dtype=np.int16)
-    np.subtract(nxt[1:], np.arange(rows - 1, dtype=np.int16)[:, None], out=k[:-1])
+    a = np.multiply(grid, (np.arange(rows, dtype=np.int16) - big)[:, None], dtype=np.int16)
+    a += big  # the row index where True, "never" elsewhere (np.where is 20 times slower here)
+    b = np.empty_like(a)
+    span = 1
+    while span < rows:  # a[q] = min(first[q : q + span]) -> min(first[q : q + 2 span])
+        np.minimum(a[:-span], a[span:], out=b[:-span])
+        b[-span:] = a[-span:]
+        a, b = b, a
+        span *= 2
+    k = b  # reuse the spare buffer
+    np.subtract(a[1:], np.arange(rows - 1, dtype=np.int16)[:, None], out=k[:-1])
     k[-1] = 1
     return k
 
@@ -260,11 +288,11 @@ def ray_steps(blocked: np.ndarray) -> np.ndarray:
     n = h * w
     flat = blocked.ravel()
     out = np.empty((8, n), dtype=np.int16)
+    bt = np.ascontiguousarray(blocked.T)
     for hd, (dx, dy) in enumerate(HEADING_DIRS):
         if dy == 0:  # east / west: rows of the transposed array
-            grid = blocked.T if dx > 0 else blocked.T[::-1]
-            k = _steps_down(grid)
-            out[hd] = (k if dx > 0 else k[::-1]).T.ravel()
+            k = _steps_down(bt if dx > 0 else bt[::-1])
+            out[hd].reshape(h, w)[...] = (k if dx > 0 else k[::-1]).T
             continue
         o = dy * w + dx
         src = flat if o > 0 else flat[::-1]

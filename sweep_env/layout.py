@@ -78,6 +78,51 @@ def _cfree_of_rects(shape: tuple[int, int], pad: int, radius: int, rects: list[R
     return cfree
 
 
+def _obstacle_components(shape: tuple[int, int], edge: int, radius: int, rects: list[Rect], pad: int) -> int:
+    """8-connected components of what is not configuration-space free: the rim and the grown rectangles.
+
+    Each rectangle grown by the footprint is 8-connected; two such shapes, or a shape and the rim (everything
+    within ``edge`` cells of the array's border), are one component when a row band of one touches or overlaps
+    a row band of the other (touching: no free cell between them, diagonally included).
+    """
+    h, w = shape
+    widths = geometry.disk_half_widths(radius)
+    n = len(rects)
+    parent = list(range(n + 1))  # node n: the rim
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    bands = []
+    for i, (x0, y0, rw, rh) in enumerate(rects):
+        x0, y0 = x0 + pad, y0 + pad
+        rows = zip(range(-radius, radius + 1), widths, strict=True)
+        b = np.array([(x0 - hw, y0 - dy, x0 + rw + hw, y0 + rh - dy) for dy, hw in rows])
+        bands.append(b)
+        if (
+            (b[:, 0] <= edge).any()
+            or (b[:, 1] <= edge).any()
+            or (b[:, 2] >= w - edge).any()
+            or (b[:, 3] >= h - edge).any()
+        ):
+            parent[find(i)] = find(n)
+    for i in range(n):
+        for j in range(i + 1, n):
+            a, b = bands[i][:, None, :], bands[j][None, :, :]
+            touch = (
+                (a[..., 0] <= b[..., 2])
+                & (b[..., 0] <= a[..., 2])
+                & (a[..., 1] <= b[..., 3])
+                & (b[..., 1] <= a[..., 3])
+            )
+            if touch.any():
+                parent[find(i)] = find(j)
+    return len({find(i) for i in range(n + 1)})
+
+
 class Layout:
     """A static field and its precomputed tables.
 
@@ -120,17 +165,41 @@ class Layout:
                 f"at row {rows[0] + sr - r}, column {cols[0] + sc - r} px; keep a disk of radius {r} "
                 "around the field centre free"
             )
-        self.reach = geometry.flood_fill(cfree, self.start)
-        self.working = geometry.dilate(self.reach, r)
+        # The robot's centre never leaves the core (cfree is False within pad + r of the edge), and its
+        # footprint never leaves the field: the tables below are computed on those windows only.
+        e = pad + r - 1
+        core = (slice(e, self.shape[0] - e), slice(e, self.shape[1] - e))
+        field = (slice(pad - 1, self.shape[0] - pad + 1), slice(pad - 1, self.shape[1] - pad + 1))
+        self.reach = np.zeros(self.shape, dtype=bool)
+        # Free components = Euler number + holes; the holes are the obstacle components but the rim's. With one,
+        # cfree is all reachable and the flood fill can be skipped (rectangles only: their shapes are known).
+        few = rects is not None and len(rects) <= 64  # counting the components is quadratic in the rectangles
+        if few and geometry.euler4(cfree[core]) + _obstacle_components(self.shape, e, r, rects, pad) - 1 == 1:
+            self.reach[core] = cfree[core]
+        else:
+            self.reach[core] = geometry.flood_fill(cfree[core], (self.start[0] - e, self.start[1] - e))
+        self.working = np.zeros(self.shape, dtype=bool)
+        self.working[field] = geometry.dilate(self.reach[field], r)
         self.working_area = int(np.count_nonzero(self.working))
         self.footprint = geometry.flat_offsets(geometry.disk_offsets(r), self.stride)
 
         # band_steps[h, i]: lattice cell steps along heading h from cell i to the first cell where the
         # footprint would touch an obstacle: the sensors see the band the robot's body sweeps, not just
         # the centre line (which misses obstacles the body hits off-centre). Heading-major int16.
-        self.band_steps = geometry.ray_steps(~cfree)
+        self.band_steps = self._rays(~cfree, e)
         # The centre-ray reading (sensor_model="ray"): steps to the first obstacle cell on the centre line.
-        self.sensor_steps = self.band_steps if cfg.sensor_model == "band" else geometry.ray_steps(blocked)
+        self.sensor_steps = self.band_steps if cfg.sensor_model == "band" else self._rays(blocked, pad - 1)
+
+    def _rays(self, blocked: np.ndarray, margin: int) -> np.ndarray:
+        """:func:`geometry.ray_steps` of the window ``margin`` cells in from the edge (whose rim must be blocked),
+        placed in a full (8, cells) table; cells outside the window read 0."""
+        h, w = self.shape
+        out = np.zeros((8, h * w), dtype=np.int16)
+        win = np.ascontiguousarray(blocked[margin : h - margin, margin : w - margin])
+        out.reshape(8, h, w)[:, margin : h - margin, margin : w - margin] = geometry.ray_steps(win).reshape(
+            8, *win.shape
+        )
+        return out
 
     def flat(self, row: int, col: int) -> int:
         """Flat index of padded cell (row, col)."""

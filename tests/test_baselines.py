@@ -93,6 +93,7 @@ def test_protocol_errors():
         run_trial("dqn", 0, 1, TINY)
     assert set(REGISTRY) == {
         "lcrs",
+        "lcrs_shared",
         "sarsa_s",
         "sarsa_m",
         "sarsa",

@@ -311,3 +311,62 @@ def test_gym_make_passes_kwargs():
     env = gym.make("SweepField-v0", layout=OPEN, theta=0.5)
     assert env.unwrapped.config.theta == 0.5 and env.unwrapped.config.field_size == 200
     assert env.spec.max_episode_steps == sweep_env.MAX_EPISODE_STEPS
+
+
+def test_fast_layout_tables_equal_the_plain_computations():
+    """The layout's shortcuts (painted grown rectangles, Euler-number reach, windowed rays) change no table."""
+    from sweep_env import layout as L
+    from sweep_env.config import SweepConfig
+    from sweep_env.geometry import dilate, flood_fill, ray_steps
+
+    rng = np.random.default_rng(0)
+    configs = [SweepConfig(), SweepConfig(n_obstacles=30, obstacle_size=(10, 60)), SweepConfig(field_size=200)]
+    for k in range(60):
+        cfg = configs[k % 3]
+        grid, rects = L.random_obstacles(rng, cfg)
+        try:
+            lay = L.Layout(grid, cfg, rects)
+        except L.LayoutError:
+            continue
+        r = cfg.robot_radius
+        cfree = ~dilate(lay.blocked, r)
+        cfree[: r + 1] = cfree[-r - 1 :] = False
+        cfree[:, : r + 1] = cfree[:, -r - 1 :] = False
+        assert np.array_equal(cfree, lay.cfree)
+        reach = flood_fill(cfree, lay.start)
+        assert np.array_equal(reach, lay.reach)
+        assert np.array_equal(dilate(np.pad(reach, r), r)[r:-r, r:-r], lay.working)
+        steps = ray_steps(~cfree).reshape(8, *lay.shape)
+        inside = reach  # the cells a robot can stand on
+        assert all(np.array_equal(steps[h][inside], lay.band_steps.reshape(8, *lay.shape)[h][inside]) for h in range(8))
+
+
+def test_dilate_matches_brute_force():
+    from sweep_env.geometry import dilate, disk_offsets
+
+    rng = np.random.default_rng(1)
+    m = rng.random((40, 50)) < 0.02
+    got = dilate(m, 5)
+    want = np.zeros_like(m)
+    for y, x in zip(*np.nonzero(m), strict=True):
+        for dx, dy in disk_offsets(5):
+            if 0 <= y + dy < 40 and 0 <= x + dx < 50:
+                want[y + dy, x + dx] = True
+    assert np.array_equal(got, want)
+
+
+def test_ray_steps_match_brute_force():
+    from sweep_env.geometry import ray_steps
+
+    rng = np.random.default_rng(2)
+    b = rng.random((37, 45)) < 0.1
+    b[:2] = b[-2:] = True
+    b[:, :2] = b[:, -2:] = True
+    k = ray_steps(b)
+    for h, (dx, dy) in enumerate(HEADING_DIRS):
+        for y in range(2, 35):
+            for x in range(2, 43):
+                n = 1
+                while not b[y + n * dy, x + n * dx]:
+                    n += 1
+                assert k[h, y * 45 + x] == n
