@@ -51,7 +51,24 @@ HYPERPARAMS: dict[str, dict[str, Any]] = {
         "ent_coef": 0.0,
         "policy_kwargs": {"net_arch": [64, 64]},
     },
+    # PPO on obs_mode="egocentric" (maps and features) with SB3's MultiInputPolicy: NatureCNN on the maps,
+    # the features as they are. The PPO values above, with a smaller learning rate for the CNN and a
+    # CNN output of 128 instead of 256 (CPU cost).
+    "ppo_egocentric": {
+        "learning_rate": 3e-4,
+        "n_steps": 1024,
+        "batch_size": 256,
+        "n_epochs": 4,
+        "gamma": 0.99,
+        "gae_lambda": 0.8,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "policy_kwargs": {"net_arch": [64, 64], "features_extractor_kwargs": {"cnn_output_dim": 128}},
+    },
 }
+POLICIES = {"dqn": "MlpPolicy", "ppo": "MlpPolicy", "ppo_egocentric": "MultiInputPolicy"}
+ENV_KWARGS = {"ppo_egocentric": {"obs_mode": "egocentric"}}
+"""What an algorithm needs of SweepField-v0 beyond the run's keywords."""
 
 
 def _algo(name: str):
@@ -60,9 +77,9 @@ def _algo(name: str):
 
     torch.set_num_threads(1)
     try:
-        return {"dqn": DQN, "ppo": PPO}[name]
+        return {"dqn": DQN, "ppo": PPO, "ppo_egocentric": PPO}[name]
     except KeyError:
-        raise ValueError(f"algo must be 'dqn' or 'ppo', got {name!r}") from None
+        raise ValueError(f"algo must be one of {', '.join(POLICIES)}, got {name!r}") from None
 
 
 class SB3Agent:
@@ -88,7 +105,7 @@ class SB3Agent:
         self.algo = algo
         self.env = TrackEpisodes(env, curve_every)
         params = {**HYPERPARAMS[algo], **overrides}
-        self.model = cls("MlpPolicy", self.env, seed=seed, device="cpu", verbose=0, **params)
+        self.model = cls(POLICIES[algo], self.env, seed=seed, device="cpu", verbose=0, **params)
         self.deterministic = deterministic
 
     def learn(self, total_timesteps: int) -> list[EpisodeResult]:
@@ -106,8 +123,10 @@ class SB3Agent:
     def begin_episode(self, obs: int) -> None:
         pass
 
-    def act(self, obs: int) -> int:
-        action, _ = self.model.predict(np.asarray(obs), deterministic=self.deterministic)
+    def act(self, obs: Any) -> int:
+        action, _ = self.model.predict(
+            obs if isinstance(obs, dict) else np.asarray(obs), deterministic=self.deterministic
+        )
         return int(action)
 
     def observe(self, reward: float, next_obs: int, terminated: bool, truncated: bool) -> None:

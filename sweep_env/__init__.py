@@ -50,13 +50,36 @@ def aec_env(n_robots: int = 2, **kwargs):
     return make(n_robots, **kwargs)
 
 
-if ENV_ID not in registry:  # idempotent: safe to import twice, and in subprocesses
-    register(id=ENV_ID, entry_point="sweep_env.env:SweepFieldEnv", max_episode_steps=MAX_EPISODE_STEPS)
+PRESETS: dict[str, tuple[dict, int]] = {
+    # id: (keywords, time limit). The time limits bound a stuck learner; a uniform-random policy's longest
+    # episode seen (benchmarks/random_episode_length.py) is well inside each.
+    ENV_ID: ({}, MAX_EPISODE_STEPS),
+    "SweepField-Small-v0": ({"field_size": 200, "n_obstacles": 5, "obstacle_size": (10, 40)}, 20_000),
+    "SweepField-Noisy-v0": (
+        {"sensor_noise": 5.0, "motion_noise": (1.0, 5.0), "swept_flip_prob": 0.05},
+        MAX_EPISODE_STEPS,
+    ),
+    "SweepField-Features-v0": ({"obs_mode": "features"}, MAX_EPISODE_STEPS),
+    "SweepField-Egocentric-v0": ({"obs_mode": "egocentric"}, MAX_EPISODE_STEPS),
+}
+"""The registered ids: SweepField-v0 is the paper's task; the others change what docs/observations.md and the
+README's table say."""
+
+for _id, (_kwargs, _limit) in PRESETS.items():
+    if _id not in registry:  # idempotent: safe to import twice, and in subprocesses
+        register(
+            id=_id,
+            entry_point="sweep_env.env:SweepFieldEnv",
+            vector_entry_point="sweep_env.vector:SweepFieldVectorEnv",
+            max_episode_steps=_limit,
+            kwargs=dict(_kwargs),
+        )
 
 __all__ = [
     "ACTION_NAMES",
     "ENV_ID",
     "ENV_KEYWORDS",
+    "PRESETS",
     "FORWARD",
     "MAX_EPISODE_STEPS",
     "N_STATES",

@@ -48,6 +48,7 @@ def check_choice(name: str, v: Any, choices: tuple[str, ...]) -> str:
 
 
 FRONT_FIELDS = ("crescent", "footprint", "strip")
+OBS_MODES = ("discrete", "features", "egocentric")
 SENSOR_MODELS = ("band", "ray")
 
 
@@ -78,6 +79,9 @@ class SweepConfig:
     front_field: str = "crescent"
     """The front field of S'_t: 'crescent' (what a forward move would add to the current footprint),
     'footprint' (the whole footprint after the move) or 'strip' (the band ahead, far_range deep)."""
+    obs_mode: str = "discrete"
+    """'discrete' (the paper's Discrete(54)), 'features' (Box(7)) or 'egocentric' (maps and features):
+    :mod:`sweep_env.observations`."""
     sensor_model: str = "band"
     """'band': distance the robot's body can travel before touching an obstacle; 'ray': distance from
     the robot's edge to the first obstacle on its centre line."""
@@ -149,6 +153,7 @@ class SweepConfig:
         set_(self, "theta", check_real("theta", self.theta, 0.0, 1.0))
         check_choice("front_field", self.front_field, FRONT_FIELDS)
         check_choice("sensor_model", self.sensor_model, SENSOR_MODELS)
+        check_choice("obs_mode", self.obs_mode, OBS_MODES)
         set_(self, "coverage_goal", check_real("coverage_goal", self.coverage_goal, 0.0, 1.0, lo_open=True))
         if self.layout_seed is not None:
             set_(self, "layout_seed", check_int("layout_seed", self.layout_seed, 0, 2**63 - 1))
@@ -173,6 +178,10 @@ class SweepConfig:
         set_(self, "render_scale", check_int("render_scale", self.render_scale, 1, 16))
         set_(self, "render_fps", check_int("render_fps", self.render_fps, 1, 1000))
 
+    def __reduce__(self) -> tuple:
+        """Pickled as its keywords: a custom map is parsed again, not stored in pixels."""
+        return _config, ({f.name: getattr(self, f.name) for f in fields(self) if f.init},)
+
     @property
     def noisy_motion(self) -> bool:
         return self.motion_noise != (0.0, 0.0)
@@ -180,3 +189,7 @@ class SweepConfig:
 
 ENV_KEYWORDS: tuple[str, ...] = (*(f.name for f in fields(SweepConfig) if f.init), "max_episode_steps")
 """Every keyword ``gym.make("SweepField-v0", ...)`` takes: the SweepConfig fields and the time limit."""
+
+
+def _config(kwargs: dict[str, Any]) -> SweepConfig:
+    return SweepConfig(**kwargs)

@@ -50,6 +50,7 @@ class Body:
 
     def __init__(self, cfg: SweepConfig, stride: int) -> None:
         r = cfg.robot_radius
+        self._cfg = cfg
         self.radius = r
         self.stride = stride
         self.moves = geometry.lattice_moves(cfg.step_length)
@@ -77,6 +78,18 @@ class Body:
         # Other robots, seen by the sensors out to the far range and one step beyond.
         self.sight = tuple(math.ceil(cfg.far_range / s) + 1 for s in self.scale)
         self._robot_steps: tuple[np.ndarray, ...] | None = None
+        self._bands: dict[int, tuple[np.ndarray, list[int]]] = {}
+
+    def band(self, h: int) -> tuple[np.ndarray, list[int]]:
+        """The band ahead along ``h`` out to the far range as flat offsets, nearest first, and the counts per
+        step (:func:`~sweep_env.geometry.strip_offsets`); built on first use."""
+        if h not in self._bands:
+            cells, upto = geometry.strip_offsets(self.radius, h, self.strip_depth[h])
+            self._bands[h] = (geometry.flat_offsets(cells, self.stride), upto)
+        return self._bands[h]
+
+    def __reduce__(self) -> tuple:
+        return body_for, (self._cfg, self.stride)  # one per configuration: rebuilt, not pickled
 
     @property
     def max_gain(self) -> int:
@@ -127,12 +140,22 @@ class Field:
         self.heading = [cfg.start_heading] * n_robots
         self.swept = 0
         self.shared_cells = 0
+        self.listeners: list = []
+        """Objects with ``swept(cells)``, told of every cell swept (the egocentric maps)."""
 
     def set_layout(self, lay: Layout) -> None:
         self.layout = lay
-        self.template = np.where(lay.working, UNSWEPT, NOT_WORKING).astype(np.int8).ravel()
+        self._derive()
         if self.state is None or self.state.shape != self.template.shape:
             self.state = self.template.copy()
+        if self.n > 1:
+            self.owner = np.full(self.ncells, -1, dtype=np.int8)
+            self.shared = np.zeros(self.ncells, dtype=bool)
+
+    def _derive(self) -> None:
+        """What follows from the layout and the configuration (rebuilt, not pickled)."""
+        lay = self.layout
+        self.template = np.where(lay.working, UNSWEPT, NOT_WORKING).astype(np.int8).ravel()
         self.body = body_for(self.config, lay.stride)
         self.ncells = self.template.shape[0]
         self.reach = lay.reach.ravel()
@@ -140,9 +163,15 @@ class Field:
         self.band = lay.band_steps.ravel()
         self.working_area = lay.working_area
         self.target = goal_cells(self.config.coverage_goal, lay.working_area)
-        if self.n > 1:
-            self.owner = np.full(self.ncells, -1, dtype=np.int8)
-            self.shared = np.zeros(self.ncells, dtype=bool)
+
+    def __getstate__(self) -> dict:
+        derived = ("template", "body", "ncells", "reach", "sensor", "band", "working_area", "target")
+        return {k: v for k, v in self.__dict__.items() if k not in derived}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        if self.layout is not None:
+            self._derive()
 
     def reset(self, poses: list[tuple[int, int, int]]) -> list[int]:
         """Unsweep the field, place robot i at padded (row, col) with a heading, sweep the start footprints.
@@ -180,6 +209,10 @@ class Field:
         gain = int(_count_nonzero(fresh))
         window.put(offsets, SWEPT)
         self.swept += gain
+        if self.listeners and gain:
+            cells = cell + lo + offsets[fresh]
+            for listener in self.listeners:
+                listener.swept(cells)
         if self.n > 1:
             owners, shared = self.owner[cell + lo :], self.shared[cell + lo :]
             mine = owners.take(offsets)
@@ -281,8 +314,10 @@ class Field:
             reach = self.band.item(h * self.ncells + cell)
             if self.n > 1:
                 reach = min(reach, self._robot_step(i, h))
-            offsets = offsets[: body.strip_upto[h][min(body.strip_depth[h], reach - 1)]]
-        v = self.state[cell + lo :].take(offsets)
+            # Absolute indices: the whole strip can reach past the padding, its kept part does not.
+            v = self.state.take(offsets[: body.strip_upto[h][min(body.strip_depth[h], reach - 1)]] + (cell + lo))
+        else:
+            v = self.state[cell + lo :].take(offsets)
         sweepable = _count_nonzero(v)
         if sweepable == 0:
             return 1.0

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sweep_env import sensors
+from sweep_env import observations
 from sweep_env.config import SweepConfig
 from sweep_env.dynamics import Field
 from sweep_env.layout import Layout, make_layout
@@ -22,7 +22,8 @@ class SweepFieldEnv(gym.Env):
     """A disk robot sweeping a square field with random obstacles (Yasutomi et al., LCRS).
 
     Observation: ``Discrete(54)``, see :func:`sweep_env.encode_obs`
-    (front, left, right readings in {none, far, close} and alpha of eq. 2).
+    (front, left, right readings in {none, far, close} and alpha of eq. 2); with
+    ``obs_mode="features"`` or ``"egocentric"`` the spaces of :mod:`sweep_env.observations`.
     Actions: 0 forward, 1 rotate left 45 degrees, 2 rotate right 45 degrees.
     Reward: eq. (3), ``2 * gain / gain_max - 1`` with the gain in swept cells and
     ``gain_max`` (Delta S_max) the cells a forward move adds on fresh ground.
@@ -39,9 +40,12 @@ class SweepFieldEnv(gym.Env):
         self.config = cfg = SweepConfig(**kwargs)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": cfg.render_fps}
-        self.observation_space = spaces.Discrete(sensors.N_STATES)
+        self.observation_space = observations.observation_space(cfg)
         self.action_space = spaces.Discrete(3)
         self.field = Field(cfg, 1)
+        self.ego = observations.EgoMaps(cfg) if cfg.obs_mode == "egocentric" else None
+        if self.ego is not None:
+            self.field.listeners.append(self.ego)
         self.layout: Layout | None = None
         if cfg.obstacle_grid is not None:
             self._set_layout(make_layout(cfg, None))
@@ -60,6 +64,8 @@ class SweepFieldEnv(gym.Env):
             self._set_layout(make_layout(cfg, self.np_random))
         f = self.field
         row, col = self.layout.start
+        if self.ego is not None:
+            self.ego.reset(self.layout, f.state, f.body)
         f.reset([(row, col, cfg.start_heading)])
         # Forward moves needed with zero overlap: what the goal lacks after the start footprint.
         self.lower_bound_steps = math.ceil((f.target - f.swept) / f.body.max_gain)
@@ -148,9 +154,10 @@ class SweepFieldEnv(gym.Env):
         self.layout = lay
         self.field.set_layout(lay)
 
-    def _observe(self, gain: int, gain_max: int, collided: bool) -> tuple[int, dict[str, Any]]:
+    def _observe(self, gain: int, gain_max: int, collided: bool) -> tuple[Any, dict[str, Any]]:
         f = self.field
-        obs, d, fs = f.observe(0, self.np_random)
+        code, d, fs = f.observe(0, self.np_random)
+        obs = observations.encode(self.config, f, 0, code, d, fs, self.ego)
         area = f.working_area
         info = {
             "coverage": f.swept / area,

@@ -136,6 +136,7 @@ class Layout:
     """
 
     def __init__(self, obstacles: np.ndarray, cfg: SweepConfig, rects: list[Rect] | None = None) -> None:
+        self._args = (cfg, rects)
         fs = cfg.field_size
         if obstacles.shape != (fs, fs):
             raise ValueError(f"obstacles must have shape {(fs, fs)}, got {obstacles.shape}")
@@ -190,6 +191,12 @@ class Layout:
         # The centre-ray reading (sensor_model="ray"): steps to the first obstacle cell on the centre line.
         self.sensor_steps = self.band_steps if cfg.sensor_model == "band" else self._rays(blocked, pad - 1)
 
+    def __reduce__(self) -> tuple:
+        """Pickled as its obstacles (packed bits), rectangles and configuration; the tables are rebuilt (~10 ms),
+        which keeps a pickled env well under 1 MB."""
+        cfg, rects = self._args
+        return _rebuild_layout, (np.packbits(self.obstacles), self.obstacles.shape, cfg, rects)
+
     def _rays(self, blocked: np.ndarray, margin: int) -> np.ndarray:
         """:func:`geometry.ray_steps` of the window ``margin`` cells in from the edge (whose rim must be blocked),
         placed in a full (8, cells) table; cells outside the window read 0."""
@@ -239,6 +246,11 @@ class Layout:
                 f"coverage_goal={cfg.coverage_goal} is out of reach: the robot can sweep "
                 f"{achievable} of {self.working_area} working px (needs {target})"
             )
+
+
+def _rebuild_layout(packed: np.ndarray, shape: tuple[int, int], cfg: SweepConfig, rects: list[Rect] | None) -> Layout:
+    obstacles = np.unpackbits(packed, count=shape[0] * shape[1]).reshape(shape).astype(bool)
+    return Layout(obstacles, cfg, rects)
 
 
 def goal_cells(goal: float, working_area: int) -> int:

@@ -166,10 +166,12 @@ def run_trial(
             run_episode(env, policy, seed=episode_seed(seed, e), curve_every=CURVE_EVERY) for e in range(episodes)
         ]
     elif spec.kind == "sb3":
-        from baselines.sb3 import SB3Agent, seed_everything
+        from baselines.sb3 import ENV_KWARGS, SB3Agent, seed_everything
 
         if not budget_steps:
             raise ValueError(f"{agent} needs budget_steps (the LCRS run's steps in the same trial)")
+        kwargs = {**kwargs, **ENV_KWARGS.get(spec.target, {})}
+        video_kwargs = {**video_kwargs, **ENV_KWARGS.get(spec.target, {})}
         policy = SB3Agent(
             spec.target, gym.make(sweep_env.ENV_ID, **kwargs), seed=seed, curve_every=CURVE_EVERY, **agent_kwargs
         )

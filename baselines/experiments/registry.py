@@ -46,6 +46,7 @@ REGISTRY: dict[str, AgentEntry] = {
         AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)"),
         AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),
         AgentEntry("ppo", "sb3", "ppo", "Stable-Baselines3 PPO"),
+        AgentEntry("ppo_egocentric", "sb3", "ppo_egocentric", "SB3 PPO, MultiInputPolicy on obs_mode='egocentric'"),
     )
 }
 

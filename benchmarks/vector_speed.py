@@ -1,0 +1,61 @@
+"""Env-steps/s of ``gym.make_vec("SweepField-v0", num_envs=N)``: native (NumPy-batched) against Gymnasium's
+``vectorization_mode="sync"``, at N = 1, 8, 64, 256, in one process. Printed, not asserted:
+
+    python benchmarks/vector_speed.py [--steps 20000] [--env-id SweepField-v0] [--layout-seed S]
+
+Uniform-random actions, autoresetting as the vector envs do; each figure is the best of ``--rounds`` runs,
+native and sync taking turns so both see the same machine state. The default field draws a new layout at
+every episode (as SweepField-v0 does); ``--layout-seed`` pins one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import sweep_env  # noqa: F401  (registers the ids)
+from sweep_env.speed import cartpole_rate
+
+
+def rate(envs: gym.vector.VectorEnv, env_steps: int, seed: int) -> float:
+    n = envs.num_envs
+    batches = max(1, env_steps // n)
+    actions = np.random.default_rng(seed).integers(0, 3, size=(batches, n))
+    envs.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in actions:
+        envs.step(a)
+    return batches * n / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--steps", type=int, default=20_000, help="env-steps per measurement (at least one batch)")
+    p.add_argument("--sizes", type=int, nargs="+", default=[1, 8, 64, 256])
+    p.add_argument("--env-id", default="SweepField-v0")
+    p.add_argument("--layout-seed", type=int, default=None)
+    p.add_argument("--rounds", type=int, default=2)
+    args = p.parse_args()
+    kw = {} if args.layout_seed is None else {"layout_seed": args.layout_seed}
+    print(
+        f"python {platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}, {platform.machine()}"
+    )
+    print(f"CartPole-v1 (one env): {cartpole_rate():.0f} steps/s")
+    print(f"{args.env_id} {kw or '(a new layout every episode)'}, uniform-random actions, env-steps/s:")
+    print(f"{'N':>5s} {'native':>12s} {'sync':>12s} {'native / sync':>14s}")
+    for n in args.sizes:
+        native = gym.make_vec(args.env_id, num_envs=n, **kw)
+        sync = gym.make_vec(args.env_id, num_envs=n, vectorization_mode="sync", **kw)
+        best = [0.0, 0.0]
+        for r in range(args.rounds):
+            for i, envs in enumerate((native, sync)):
+                best[i] = max(best[i], rate(envs, max(args.steps, n), seed=r))
+        print(f"{n:5d} {best[0]:12.0f} {best[1]:12.0f} {best[0] / best[1]:14.1f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,355 @@
+"""``SweepFieldVectorEnv``: N SweepField-v0 envs stepped together with NumPy, for ``gym.make_vec``.
+
+Registered as the ``vector_entry_point`` of every SweepField id, so ``gym.make_vec("SweepField-v0",
+num_envs=N)`` uses it (``vectorization_mode="sync"`` still gives Gymnasium's generic one). It is the single
+env's dynamics (:mod:`sweep_env.dynamics`) written over arrays: a step gathers the footprints, sensor
+readings and front fields of all N robots at once. Given the same seeds it returns the same observations,
+rewards, terminations, truncations and infos as N single envs in a ``SyncVectorEnv``, bit for bit, across
+autoresets (``AutoresetMode.NEXT_STEP``: the step after an episode ends resets that env and ignores its
+action). Noise draws and the egocentric maps go env by env, from each env's own generator, in the single
+env's order.
+
+Memory: with a pinned layout (``layout_seed`` or ``layout``) every env reads one layout's tables; with a new
+layout per episode each env holds its own (about 3.5 MB for the default field).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from sweep_env import observations
+from sweep_env.config import SweepConfig, check_int
+from sweep_env.dynamics import SWEPT, UNSWEPT, body_for
+from sweep_env.layout import Layout, goal_cells, make_layout
+
+
+class SweepFieldVectorEnv(VectorEnv):
+    """``num_envs`` SweepField-v0 envs in one NumPy-batched env (module docstring). Keywords: SweepConfig's."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None, **kwargs: Any
+    ) -> None:
+        self.num_envs = n = check_int("num_envs", num_envs, 1, 1_000_000)
+        if max_episode_steps is not None:
+            check_int("max_episode_steps", max_episode_steps, 1, 10**12)
+        self.max_episode_steps = max_episode_steps
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be 'rgb_array' or None for the vector env, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.config = cfg = SweepConfig(**kwargs)
+        self.metadata = {**self.metadata, "render_fps": cfg.render_fps}
+        self.single_observation_space = observations.observation_space(cfg)
+        self.single_action_space = spaces.Discrete(3)
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
+        self.pinned: Layout | None = None
+        if cfg.obstacle_grid is not None:
+            self.pinned = make_layout(cfg, None)
+        elif cfg.layout_seed is not None:
+            self.pinned = make_layout(cfg, np.random.default_rng(cfg.layout_seed))
+        self.layouts: list[Layout | None] = [self.pinned] * n
+        self._allocated = False
+        self._autoreset = np.zeros(n, dtype=bool)
+        self.egos = [observations.EgoMaps(cfg) for _ in range(n)] if cfg.obs_mode == "egocentric" else None
+
+    # ------------------------------------------------------------------ setup
+    def _allocate(self, lay: Layout) -> None:
+        """Arrays for all envs, shaped by the first layout (every layout of a config has the same shape)."""
+        n, cfg = self.num_envs, self.config
+        self.body = body = body_for(cfg, lay.stride)
+        self.ncells = nc = lay.shape[0] * lay.shape[1]
+        self.state = np.zeros((n, nc), dtype=np.int8)
+        self.flat_state = self.state.reshape(-1)  # one flat index per (env, cell): the fastest gathers
+        self.base = np.arange(n, dtype=np.int64) * nc
+        # The layout tables, flat: env i's entry for index j is table[base_i + j], base_i = 0 when one layout
+        # serves every env (pinned), i times the table's size when each env has its own.
+        envs = np.arange(n, dtype=np.int64)
+        if self.pinned is not None:
+            self.reach = lay.reach.ravel()
+            self.sensor = lay.sensor_steps.ravel()
+            self.band = lay.band_steps.ravel()
+            self.reach_base = self.table_base = np.zeros(n, dtype=np.int64)
+        else:
+            self.reach = np.zeros(n * nc, dtype=bool)
+            self.sensor = np.zeros(n * 8 * nc, dtype=np.int16)
+            self.band = self.sensor if cfg.sensor_model == "band" else np.zeros(n * 8 * nc, dtype=np.int16)
+            self.reach_base, self.table_base = envs * nc, envs * 8 * nc
+        self.cell = np.zeros(n, dtype=np.int64)
+        self.x = np.zeros(n)
+        self.y = np.zeros(n)
+        self.heading = np.zeros(n, dtype=np.int64)
+        self.swept = np.zeros(n, dtype=np.int64)
+        self.target = np.zeros(n, dtype=np.int64)
+        self.area = np.zeros(n, dtype=np.int64)
+        self.lower = np.zeros(n, dtype=np.int64)
+        self.steps = np.zeros(n, dtype=np.int64)
+        # The robot's geometry as arrays indexed by heading.
+        self.move_flat = np.array(body.move_flat, dtype=np.int64)
+        self.move_dx = np.array([m[0] for m in body.moves], dtype=np.float64)
+        self.move_dy = np.array([m[1] for m in body.moves], dtype=np.float64)
+        self.gain_max = np.array(body.gain_max, dtype=np.int64)
+        self.scale = np.array(body.scale)
+        self.footprint = body.footprint[0] + body.footprint[1]
+        lengths = [len(f[0]) for f in body.front]
+        width = max(lengths)
+        # Headings with a shorter front field pad it with offset 0: the robot's own cell, always swept, which
+        # adds 1 to the swept cells counted (taken off again) and nothing to the unswept ones.
+        self.front = np.zeros((8, width), dtype=np.int64)
+        self.front_len = np.array(lengths, dtype=np.int64)
+        self.front_pad = width - self.front_len
+        for h, (offs, lo) in enumerate(body.front):
+            self.front[h, : len(offs)] = offs + lo
+        self.front_cols = np.arange(width)
+        if body.strip_upto:
+            depth = max(body.strip_depth)
+            self.strip_upto = np.array([u + [u[-1]] * (depth + 1 - len(u)) for u in body.strip_upto], dtype=np.int64)
+            self.strip_depth = np.array(body.strip_depth, dtype=np.int64)
+        self._allocated = True
+
+    def _set_layout(self, i: int, lay: Layout) -> None:
+        self.layouts[i] = lay
+        if self.pinned is None:
+            nc = self.ncells
+            self.reach[i * nc : (i + 1) * nc] = lay.reach.ravel()
+            self.sensor[8 * i * nc : 8 * (i + 1) * nc] = lay.sensor_steps.ravel()
+            if self.band is not self.sensor:
+                self.band[8 * i * nc : 8 * (i + 1) * nc] = lay.band_steps.ravel()
+        self.area[i] = lay.working_area
+        self.target[i] = goal_cells(self.config.coverage_goal, lay.working_area)
+
+    def _reset_env(self, i: int) -> None:
+        """Episode start of env i, as SweepFieldEnv.reset does it (a new layout unless pinned)."""
+        cfg = self.config
+        lay = self.pinned or make_layout(cfg, self._rngs[i])
+        if not self._allocated:
+            self._allocate(lay)
+        self._set_layout(i, lay)
+        np.copyto(self.state[i], np.where(lay.working, UNSWEPT, 0).astype(np.int8).ravel())
+        row, col = lay.start
+        self.cell[i] = lay.flat(row, col)
+        self.x[i], self.y[i] = col - lay.pad + 0.5, row - lay.pad + 0.5
+        self.heading[i] = cfg.start_heading
+        self.steps[i] = 0
+        if self.egos is not None:
+            self.egos[i].reset(lay, self.state[i], self.body)
+        self.swept[i] = 0
+        self.swept[i] = self._sweep(np.array([i]), self.cell[i : i + 1])[0]
+        self.lower[i] = math.ceil((self.target[i] - self.swept[i]) / self.body.max_gain)
+
+    # ------------------------------------------------------------------ API
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        if options:
+            raise ValueError(f"reset options are not supported, got {sorted(options)}")
+        n = self.num_envs
+        seeds = [None] * n if seed is None else [seed + i for i in range(n)] if isinstance(seed, int) else seed
+        if len(seeds) != n:
+            raise ValueError(f"seed must be an int, None or a list of {n} seeds, got {seed!r}")
+        for i, s in enumerate(seeds):
+            if s is not None:
+                self._rngs[i] = seeding.np_random(s)[0]
+        for i in range(n):
+            self._reset_env(i)
+        self._autoreset[:] = False
+        zero = np.zeros(n, dtype=np.int64)
+        return self._observe(zero, self.gain_max[self.heading], np.zeros(n, dtype=bool))
+
+    def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._allocated:
+            raise RuntimeError("call reset() before step()")
+        act = np.asarray(actions)
+        n = self.num_envs
+        if act.shape != (n,) or act.dtype.kind not in "iu" or act.min() < 0 or act.max() > 2:
+            raise ValueError(f"actions must be {n} integers in {{0, 1, 2}}, got {actions!r}")
+        cfg = self.config
+        reset = self._autoreset
+        live = ~reset
+        h0 = self.heading.copy()
+        gain_max = self.gain_max[h0]
+        gain = np.zeros(n, dtype=np.int64)
+        fwd = live & (act == 0)
+        if cfg.noisy_motion:
+            moved, collided = self._forward_noisy(fwd)
+        else:
+            dest = self.cell + self.move_flat[h0]
+            moved = fwd & self.reach[self.reach_base + dest]
+            collided = fwd & ~moved
+            self.cell = np.where(moved, dest, self.cell)
+            self.x += np.where(moved, self.move_dx[h0], 0.0)
+            self.y += np.where(moved, self.move_dy[h0], 0.0)
+        idx = np.flatnonzero(moved)
+        if len(idx):
+            gain[idx] = self._sweep(idx, self.cell[idx])
+        turn = live & (act != 0)
+        self.heading = np.where(turn, (self.heading + np.where(act == 1, 1, -1)) % 8, self.heading)
+        reward = 2.0 * gain / gain_max - 1.0  # eq. (3)
+        if cfg.noisy_motion:
+            np.minimum(reward, 1.0, out=reward)
+        self.steps += live
+        terminated = live & (self.swept >= self.target)
+        truncated = live & (self.steps >= self.max_episode_steps) if self.max_episode_steps else np.zeros(n, bool)
+        for i in np.flatnonzero(reset):  # NEXT_STEP autoreset: this step resets them
+            self._reset_env(i)
+            gain_max[i] = self.gain_max[self.heading[i]]
+        reward[reset] = 0.0
+        obs, info = self._observe(gain, gain_max, collided)
+        self._autoreset = terminated | truncated
+        return obs, reward, terminated, truncated, info
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode is None:
+            return None
+        from sweep_env.render import draw_field
+
+        return tuple(draw_field(_FieldView(self, i), self.config) for i in range(self.num_envs))
+
+    # ------------------------------------------------------------- internals
+    def _forward_noisy(self, fwd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Forward moves under motion noise, env by env from each env's generator (Field.forward's order)."""
+        len_std, ang_std = self.config.motion_noise
+        body = self.body
+        moved = np.zeros(self.num_envs, dtype=bool)
+        collided = fwd.copy()
+        for i in np.flatnonzero(fwd):
+            rng, h, lay = self._rngs[i], int(self.heading[i]), self.layouts[i]
+            length = body.move_length[h] + (rng.normal(0.0, len_std) if len_std else 0.0)
+            angle = math.radians(45.0 * h + (rng.normal(0.0, ang_std) if ang_std else 0.0))
+            nx, ny = float(self.x[i]) + length * math.cos(angle), float(self.y[i]) - length * math.sin(angle)
+            col, row = math.floor(nx) + lay.pad, math.floor(ny) + lay.pad
+            if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
+                continue
+            cell = row * lay.stride + col
+            if not self.reach[self.reach_base[i] + cell]:
+                continue
+            self.x[i], self.y[i], self.cell[i] = nx, ny, cell
+            moved[i], collided[i] = True, False
+        return moved, collided
+
+    def _sweep(self, idx: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """Sweep the footprints of envs ``idx`` at ``cells``; return the cells each newly swept."""
+        flat = cells[:, None] + self.footprint[None, :]
+        where = flat + self.base[idx, None]
+        fresh = self.flat_state[where] == UNSWEPT
+        self.flat_state[where] = SWEPT
+        gain = fresh.sum(axis=1)
+        self.swept[idx] += gain
+        if self.egos is not None:
+            for k, i in enumerate(idx):
+                if gain[k]:
+                    self.egos[i].swept(flat[k][fresh[k]])
+        return gain
+
+    def _sensor_steps(self) -> tuple[np.ndarray, np.ndarray]:
+        h = self.heading
+        dirs = np.stack([h, (h + 2) % 8, (h - 2) % 8], axis=1)
+        ks = self.sensor[(self.table_base + self.cell)[:, None] + dirs * self.ncells].astype(np.int64)
+        return dirs, ks
+
+    def _front_swept(self) -> np.ndarray:
+        """S'_t of every env, as Field.front_swept (1 for a blocked move)."""
+        h, cell, body = self.heading, self.cell, self.body
+        blocked = ~self.reach[self.reach_base + cell + self.move_flat[h]]
+        where = (self.base + cell)[:, None] + self.front[h]
+        if body.strip_upto:
+            reach = self.band[self.table_base + h * self.ncells + cell].astype(np.int64)
+            count = self.strip_upto[h, np.minimum(self.strip_depth[h], reach - 1)]
+            valid = self.front_cols[None, :] < count[:, None]
+            # Clipped: past its kept part the strip can leave the array; those entries are masked out.
+            v = self.flat_state[np.clip(where, 0, len(self.flat_state) - 1)]
+            sweepable = ((v != 0) & valid).sum(axis=1)
+            unswept = ((v == UNSWEPT) & valid).sum(axis=1)
+        else:
+            v = self.flat_state[where]
+            sweepable = np.count_nonzero(v, axis=1) - self.front_pad[h]
+            unswept = np.count_nonzero(v == UNSWEPT, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            fs = (sweepable - unswept) / sweepable
+        return np.where(blocked | (sweepable == 0), 1.0, fs)
+
+    def _observe(self, gain: np.ndarray, gain_max: np.ndarray, collided: np.ndarray) -> tuple[Any, dict[str, Any]]:
+        cfg, n = self.config, self.num_envs
+        dirs, ks = self._sensor_steps()
+        d = (ks - 0.5) * self.scale[dirs] - self.body.sensor_offset
+        if cfg.sensor_noise:
+            for i in range(n):
+                noise = self._rngs[i].normal(0.0, cfg.sensor_noise, size=3)
+                d[i] = [d[i, k] + float(noise[k]) for k in range(3)]
+        rd = np.where(d < cfg.close_range, 2, np.where(d < cfg.far_range, 1, 0))
+        fs = self._front_swept()
+        alpha = (fs >= cfg.theta).astype(np.int64)  # eq. (2)
+        if cfg.swept_flip_prob:
+            for i in range(n):
+                if self._rngs[i].random() < cfg.swept_flip_prob:
+                    alpha[i] = 1 - alpha[i]
+        code = ((rd[:, 0] * 3 + rd[:, 1]) * 3 + rd[:, 2]) * 2 + alpha
+        info = _vector_info(
+            coverage=self.swept / self.area,
+            coverage_gain=gain / self.area,
+            gain_cells=gain,
+            gain_max=gain_max,
+            front_swept=fs,
+            position=np.stack([self.x, self.y], axis=1),
+            heading=self.heading.copy(),
+            distances=d,
+            collided=collided,
+            lower_bound_steps=self.lower.copy(),
+        )
+        if cfg.obs_mode == "discrete":
+            return code, info
+        feats = np.empty((n, 7), dtype=np.float32)
+        feats[:, :3] = np.clip(d / cfg.far_range, 0.0, 1.0)
+        feats[:, 3] = fs
+        feats[:, 4] = observations._SIN[self.heading]
+        feats[:, 5] = observations._COS[self.heading]
+        feats[:, 6] = alpha
+        if cfg.obs_mode == "features":
+            return feats, info
+        maps = np.empty((n, *self.single_observation_space["maps"].shape), dtype=np.uint8)
+        for i, ego in enumerate(self.egos):
+            c, hd = int(self.cell[i]), int(self.heading[i])
+            ego.sense(c, hd, tuple(int(k) for k in self.sensor_row(i, hd, c)))
+            maps[i] = ego.crops(c, hd)
+        return {"maps": maps, "features": feats}, info
+
+    def sensor_row(self, i: int, h: int, cell: int) -> list[int]:
+        """Env i's noise-free sensor steps (front, left, right) at ``cell`` facing ``h``."""
+        base = int(self.table_base[i]) + cell
+        return [int(self.sensor[base + d * self.ncells]) for d in (h, (h + 2) % 8, (h - 2) % 8)]
+
+
+def _vector_info(**values: np.ndarray) -> dict[str, Any]:
+    """Infos as Gymnasium's vector envs batch them: each key's array and its ``_key`` mask (every env has it)."""
+    out: dict[str, Any] = {}
+    mask = None
+    for key, value in values.items():
+        out[key] = value
+        mask = np.ones(len(value), dtype=bool) if mask is None else mask
+        out[f"_{key}"] = mask.copy()
+    return out
+
+
+class _FieldView:
+    """Env i of a vector env seen as the Field the renderer draws."""
+
+    def __init__(self, env: SweepFieldVectorEnv, i: int) -> None:
+        self.layout, self.state, self.n = env.layouts[i], env.state[i], 1
+        self.cell, self.heading = [int(env.cell[i])], [int(env.heading[i])]
+        self._env, self._i = env, i
+        self.body = env.body
+
+    def sensor_steps(self, i: int) -> list[int]:
+        return self._env.sensor_row(self._i, self.heading[0], self.cell[0])
+
+    def distance(self, k: int, h: int) -> float:
+        return (k - 0.5) * self.body.scale[h] - self.body.sensor_offset
