@@ -85,8 +85,8 @@ class SweepFieldVectorEnv(VectorEnv):
             self.band = self.sensor if cfg.sensor_model == "band" else np.zeros(n * 8 * nc, dtype=np.int16)
             self.reach_base, self.table_base = envs * nc, envs * 8 * nc
         self.cell = np.zeros(n, dtype=np.int64)
-        self.x = np.zeros(n)
-        self.y = np.zeros(n)
+        self.pos = np.zeros((n, 2))  # (x, y) px; x and y are views of its columns
+        self.x, self.y = self.pos[:, 0], self.pos[:, 1]
         self.heading = np.zeros(n, dtype=np.int64)
         self.swept = np.zeros(n, dtype=np.int64)
         self.target = np.zeros(n, dtype=np.int64)
@@ -110,6 +110,11 @@ class SweepFieldVectorEnv(VectorEnv):
         for h, (offs, lo) in enumerate(body.front):
             self.front[h, : len(offs)] = offs + lo
         self.front_cols = np.arange(width)
+        heads = np.arange(8)
+        self.turn = np.stack([heads, (heads + 1) % 8, (heads - 1) % 8])  # [action, heading] -> new heading
+        self.dirs = np.stack([heads, (heads + 2) % 8, (heads - 2) % 8], axis=1)  # front, left, right
+        self.dir_scale = self.scale[self.dirs]
+        self.code_weights = np.array([18, 6, 2], dtype=np.int64)  # ((front * 3 + left) * 3 + right) * 2
         if body.strip_upto:
             depth = max(body.strip_depth)
             self.strip_upto = np.array([u + [u[-1]] * (depth + 1 - len(u)) for u in body.strip_upto], dtype=np.int64)
@@ -170,12 +175,15 @@ class SweepFieldVectorEnv(VectorEnv):
             raise RuntimeError("call reset() before step()")
         act = np.asarray(actions)
         n = self.num_envs
-        if act.shape != (n,) or act.dtype.kind not in "iu" or act.min() < 0 or act.max() > 2:
+        if act.shape != (n,) or act.dtype.kind not in "iu":
+            raise ValueError(f"actions must be {n} integers in {{0, 1, 2}}, got {actions!r}")
+        act = act.astype(np.int64, copy=False)
+        if (act.view(np.uint64) > 2).any():  # negative ones are huge as unsigned
             raise ValueError(f"actions must be {n} integers in {{0, 1, 2}}, got {actions!r}")
         cfg = self.config
         reset = self._autoreset
         live = ~reset
-        h0 = self.heading.copy()
+        h0 = self.heading  # replaced, not changed in place, below
         gain_max = self.gain_max[h0]
         gain = np.zeros(n, dtype=np.int64)
         fwd = live & (act == 0)
@@ -184,25 +192,25 @@ class SweepFieldVectorEnv(VectorEnv):
         else:
             dest = self.cell + self.move_flat[h0]
             moved = fwd & self.reach[self.reach_base + dest]
-            collided = fwd & ~moved
-            self.cell = np.where(moved, dest, self.cell)
-            self.x += np.where(moved, self.move_dx[h0], 0.0)
-            self.y += np.where(moved, self.move_dy[h0], 0.0)
+            collided = fwd ^ moved
+            np.copyto(self.cell, dest, where=moved)
+            np.add(self.x, self.move_dx[h0], out=self.x, where=moved)
+            np.add(self.y, self.move_dy[h0], out=self.y, where=moved)
         idx = np.flatnonzero(moved)
         if len(idx):
             gain[idx] = self._sweep(idx, self.cell[idx])
-        turn = live & (act != 0)
-        self.heading = np.where(turn, (self.heading + np.where(act == 1, 1, -1)) % 8, self.heading)
+        self.heading = self.turn[act, self.heading]  # forward keeps it; envs about to reset are set below
         reward = 2.0 * gain / gain_max - 1.0  # eq. (3)
         if cfg.noisy_motion:
             np.minimum(reward, 1.0, out=reward)
         self.steps += live
         terminated = live & (self.swept >= self.target)
         truncated = live & (self.steps >= self.max_episode_steps) if self.max_episode_steps else np.zeros(n, bool)
-        for i in np.flatnonzero(reset):  # NEXT_STEP autoreset: this step resets them
-            self._reset_env(i)
-            gain_max[i] = self.gain_max[self.heading[i]]
-        reward[reset] = 0.0
+        if reset.any():
+            for i in np.flatnonzero(reset):  # NEXT_STEP autoreset: this step resets them
+                self._reset_env(i)
+                gain_max[i] = self.gain_max[self.heading[i]]
+            reward[reset] = 0.0
         obs, info = self._observe(gain, gain_max, collided)
         self._autoreset = terminated | truncated
         return obs, reward, terminated, truncated, info
@@ -242,7 +250,7 @@ class SweepFieldVectorEnv(VectorEnv):
         where = flat + self.base[idx, None]
         fresh = self.flat_state[where] == UNSWEPT
         self.flat_state[where] = SWEPT
-        gain = fresh.sum(axis=1)
+        gain = fresh.sum(axis=1, dtype=np.int16).astype(np.int64)
         self.swept[idx] += gain
         if self.egos is not None:
             for k, i in enumerate(idx):
@@ -251,16 +259,16 @@ class SweepFieldVectorEnv(VectorEnv):
         return gain
 
     def _sensor_steps(self) -> tuple[np.ndarray, np.ndarray]:
-        h = self.heading
-        dirs = np.stack([h, (h + 2) % 8, (h - 2) % 8], axis=1)
-        ks = self.sensor[(self.table_base + self.cell)[:, None] + dirs * self.ncells].astype(np.int64)
+        dirs = self.dirs[self.heading]
+        ks = self.sensor[(self.table_base + self.cell)[:, None] + dirs * self.ncells]
         return dirs, ks
 
     def _front_swept(self) -> np.ndarray:
         """S'_t of every env, as Field.front_swept (1 for a blocked move)."""
         h, cell, body = self.heading, self.cell, self.body
         blocked = ~self.reach[self.reach_base + cell + self.move_flat[h]]
-        where = (self.base + cell)[:, None] + self.front[h]
+        where = self.front[h]
+        where += (self.base + cell)[:, None]
         if body.strip_upto:
             reach = self.band[self.table_base + h * self.ncells + cell].astype(np.int64)
             count = self.strip_upto[h, np.minimum(self.strip_depth[h], reach - 1)]
@@ -271,40 +279,48 @@ class SweepFieldVectorEnv(VectorEnv):
             unswept = ((v == UNSWEPT) & valid).sum(axis=1)
         else:
             v = self.flat_state[where]
-            sweepable = np.count_nonzero(v, axis=1) - self.front_pad[h]
-            unswept = np.count_nonzero(v == UNSWEPT, axis=1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            fs = (sweepable - unswept) / sweepable
-        return np.where(blocked | (sweepable == 0), 1.0, fs)
+            # Cells are 0 (not working), 1 (unswept) or 2 (swept): the sum and the odd ones give both counts.
+            total = v.sum(axis=1, dtype=np.int16).astype(np.int64)
+            unswept = (v & 1).sum(axis=1, dtype=np.int16).astype(np.int64)
+            sweepable = (total + unswept) // 2 - self.front_pad[h]
+        empty = blocked | (sweepable == 0)
+        fs = (sweepable - unswept) / np.where(empty, 1, sweepable)
+        fs[empty] = 1.0
+        return fs
 
     def _observe(self, gain: np.ndarray, gain_max: np.ndarray, collided: np.ndarray) -> tuple[Any, dict[str, Any]]:
         cfg, n = self.config, self.num_envs
         dirs, ks = self._sensor_steps()
-        d = (ks - 0.5) * self.scale[dirs] - self.body.sensor_offset
+        d = (ks - 0.5) * self.dir_scale[self.heading] - self.body.sensor_offset
         if cfg.sensor_noise:
             for i in range(n):
                 noise = self._rngs[i].normal(0.0, cfg.sensor_noise, size=3)
                 d[i] = [d[i, k] + float(noise[k]) for k in range(3)]
-        rd = np.where(d < cfg.close_range, 2, np.where(d < cfg.far_range, 1, 0))
+        rd = (d < cfg.close_range).astype(np.int64) + (d < cfg.far_range)
         fs = self._front_swept()
         alpha = (fs >= cfg.theta).astype(np.int64)  # eq. (2)
         if cfg.swept_flip_prob:
             for i in range(n):
                 if self._rngs[i].random() < cfg.swept_flip_prob:
                     alpha[i] = 1 - alpha[i]
-        code = ((rd[:, 0] * 3 + rd[:, 1]) * 3 + rd[:, 2]) * 2 + alpha
-        info = _vector_info(
-            coverage=self.swept / self.area,
-            coverage_gain=gain / self.area,
-            gain_cells=gain,
-            gain_max=gain_max,
-            front_swept=fs,
-            position=np.stack([self.x, self.y], axis=1),
-            heading=self.heading.copy(),
-            distances=d,
-            collided=collided,
-            lower_bound_steps=self.lower.copy(),
-        )
+        code = rd @ self.code_weights + alpha
+        values = {
+            "coverage": self.swept / self.area,
+            "coverage_gain": gain / self.area,
+            "gain_cells": gain,
+            "gain_max": gain_max,
+            "front_swept": fs,
+            "position": self.pos.copy(),
+            "heading": self.heading.copy(),
+            "distances": d,
+            "collided": collided,
+            "lower_bound_steps": self.lower.copy(),
+        }
+        # Gymnasium's vector infos: every key with its "_key" mask of the envs that have it (all of them here).
+        masks = np.ones((len(values), n), dtype=bool)
+        info: dict[str, Any] = {}
+        for (key, value), mask in zip(values.items(), masks, strict=True):
+            info[key], info[f"_{key}"] = value, mask
         if cfg.obs_mode == "discrete":
             return code, info
         feats = np.empty((n, 7), dtype=np.float32)
@@ -326,17 +342,6 @@ class SweepFieldVectorEnv(VectorEnv):
         """Env i's noise-free sensor steps (front, left, right) at ``cell`` facing ``h``."""
         base = int(self.table_base[i]) + cell
         return [int(self.sensor[base + d * self.ncells]) for d in (h, (h + 2) % 8, (h - 2) % 8)]
-
-
-def _vector_info(**values: np.ndarray) -> dict[str, Any]:
-    """Infos as Gymnasium's vector envs batch them: each key's array and its ``_key`` mask (every env has it)."""
-    out: dict[str, Any] = {}
-    mask = None
-    for key, value in values.items():
-        out[key] = value
-        mask = np.ones(len(value), dtype=bool) if mask is None else mask
-        out[f"_{key}"] = mask.copy()
-    return out
 
 
 class _FieldView:
