@@ -51,20 +51,14 @@ HYPERPARAMS: dict[str, dict[str, Any]] = {
         "ent_coef": 0.0,
         "policy_kwargs": {"net_arch": [64, 64]},
     },
-    # PPO on obs_mode="egocentric" (maps and features) with SB3's MultiInputPolicy: NatureCNN on the maps,
-    # the features as they are. The PPO values above, with a smaller learning rate for the CNN and a
-    # CNN output of 128 instead of 256 (CPU cost).
-    "ppo_egocentric": {
-        "learning_rate": 3e-4,
-        "n_steps": 1024,
-        "batch_size": 256,
-        "n_epochs": 4,
-        "gamma": 0.99,
-        "gae_lambda": 0.8,
-        "clip_range": 0.2,
-        "ent_coef": 0.0,
-        "policy_kwargs": {"net_arch": [64, 64], "features_extractor_kwargs": {"cnn_output_dim": 128}},
-    },
+}
+# PPO on obs_mode="egocentric" (maps and features) with SB3's MultiInputPolicy: NatureCNN on the maps,
+# the features as they are. The PPO values, with a smaller learning rate for the CNN and a
+# CNN output of 128 instead of 256 (CPU cost).
+HYPERPARAMS["ppo_egocentric"] = {
+    **HYPERPARAMS["ppo"],
+    "learning_rate": 3e-4,
+    "policy_kwargs": {"net_arch": [64, 64], "features_extractor_kwargs": {"cnn_output_dim": 128}},
 }
 POLICIES = {"dqn": "MlpPolicy", "ppo": "MlpPolicy", "ppo_egocentric": "MultiInputPolicy"}
 ENV_KWARGS = {"ppo_egocentric": {"obs_mode": "egocentric"}}

@@ -343,3 +343,22 @@ class Field:
         if cfg.swept_flip_prob and rng.random() < cfg.swept_flip_prob:
             alpha = 1 - alpha
         return ((rd[0] * 3 + rd[1]) * 3 + rd[2]) * 2 + alpha, d, fs
+
+    def info(
+        self, i: int, gain: int, gain_max: int, collided: bool, distances: list[float], front_swept: float, lower: int
+    ) -> dict:
+        """Robot ``i``'s ``info``: plain numbers and arrays (so vector envs stack them); eq. (3) can be rebuilt
+        from it as ``2 * gain_cells / gain_max - 1``."""
+        area = self.working_area
+        return {
+            "coverage": self.swept / area,
+            "coverage_gain": gain / area,
+            "gain_cells": gain,
+            "gain_max": gain_max,
+            "front_swept": float(front_swept),
+            "position": np.array((self.x[i], self.y[i])),
+            "heading": self.heading[i],
+            "distances": np.array(distances),
+            "collided": collided,
+            "lower_bound_steps": lower,
+        }

@@ -51,7 +51,7 @@ class SweepFieldEnv(gym.Env):
             self._set_layout(make_layout(cfg, None))
         elif cfg.layout_seed is not None:  # the paper's protocol: learn in one field
             self._set_layout(make_layout(cfg, np.random.default_rng(cfg.layout_seed)))
-        self._renderer: Any = None
+        self._screen: Any = None
         self._started = False
 
     # ------------------------------------------------------------------ API
@@ -105,18 +105,13 @@ class SweepFieldEnv(gym.Env):
 
         if not self._started:
             raise RuntimeError("call reset() before render()")
-        frame = render.draw_frame(self)
-        if self.render_mode == "rgb_array":
-            return frame
-        if self._renderer is None:
-            self._renderer = render.HumanWindow(frame.shape[1], frame.shape[0], self.config.render_fps)
-        self._renderer.show(frame)
-        return None
+        if self._screen is None:
+            self._screen = render.Screen(self.render_mode, self.config.render_fps)
+        return self._screen.present(render.draw_frame(self))
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        if self._screen is not None:
+            self._screen.close()
 
     # ----------------------------------------------------------- properties
     @property
@@ -158,17 +153,4 @@ class SweepFieldEnv(gym.Env):
         f = self.field
         code, d, fs = f.observe(0, self.np_random)
         obs = observations.encode(self.config, f, 0, code, d, fs, self.ego)
-        area = f.working_area
-        info = {
-            "coverage": f.swept / area,
-            "coverage_gain": gain / area,
-            "gain_cells": gain,
-            "gain_max": gain_max,
-            "front_swept": float(fs),
-            "position": np.array((f.x[0], f.y[0])),
-            "heading": f.heading[0],
-            "distances": np.array(d),
-            "collided": collided,
-            "lower_bound_steps": self.lower_bound_steps,
-        }
-        return obs, info
+        return obs, f.info(0, gain, gain_max, collided, d, fs, self.lower_bound_steps)

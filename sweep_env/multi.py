@@ -5,9 +5,10 @@ AEC version (PettingZoo's ``parallel_to_aec``). Needs the ``multi`` extra (``pip
 
 The rules (docs/multi.md):
 
-* Robot ``robot_i`` has SweepField-v0's observation (as ``np.int64``, the dtype of its ``Discrete(54)`` space,
-  which PettingZoo's API test checks) from its own sensors, in which the other robots' bodies
-  are obstacles (to its sensors and to its moves), and the same three actions.
+* Robot ``robot_i`` has SweepField-v0's observation in its ``obs_mode`` (``"discrete"`` as ``np.int64``, the
+  dtype of its ``Discrete(54)`` space, which PettingZoo's API test checks) from its own sensors, in which
+  the other robots' bodies are obstacles (to its sensors and to its moves), and the same three actions.
+  Egocentric maps show the team's swept map.
 * One swept map; S_t and the goal belong to the team: every robot terminates when the team's coverage
   reaches ``coverage_goal``, and every robot is truncated after ``max_cycles`` team steps.
 * Each robot's reward is eq. (3) on the cells it newly swept itself.
@@ -31,7 +32,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from sweep_env import geometry, sensors
+from sweep_env import geometry, observations
 from sweep_env.config import SweepConfig, check_int
 from sweep_env.dynamics import SWEPT, Field
 from sweep_env.layout import Layout, LayoutError, make_layout
@@ -58,18 +59,21 @@ class SweepFieldParallelEnv(ParallelEnv):
         self.possible_agents = [f"robot_{i}" for i in range(self.n_robots)]
         self.agents: list[str] = []
         self.field = Field(cfg, self.n_robots)
+        # Egocentric maps share the team's swept map: every robot's maps hear every sweep.
+        self.egos = [observations.EgoMaps(cfg) for _ in range(self.n_robots)] if cfg.obs_mode == "egocentric" else []
+        self.field.listeners.extend(self.egos)
         self.layout: Layout | None = None
         self.np_random, _ = seeding.np_random(None)
         if cfg.obstacle_grid is not None:
             self._set_layout(make_layout(cfg, None))
         elif cfg.layout_seed is not None:
             self._set_layout(make_layout(cfg, np.random.default_rng(cfg.layout_seed)))
-        self._renderer: Any = None
+        self._screen: Any = None
         self.steps = 0
 
     @functools.cache  # noqa: B019 - one space object per agent, as PettingZoo's test requires
     def observation_space(self, agent: str) -> spaces.Space:
-        return spaces.Discrete(sensors.N_STATES)
+        return observations.observation_space(self.config)
 
     @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Space:
@@ -89,6 +93,8 @@ class SweepFieldParallelEnv(ParallelEnv):
         if self.layout is None or (cfg.layout_seed is None and cfg.obstacle_grid is None):
             self._set_layout(make_layout(cfg, self.np_random))
         f = self.field
+        for ego in self.egos:
+            ego.reset(self.layout, f.state, f.body)
         f.reset(self._start_poses())
         self.steps = 0
         self.agents = list(self.possible_agents)
@@ -153,18 +159,13 @@ class SweepFieldParallelEnv(ParallelEnv):
             return None
         from sweep_env import render
 
-        frame = render.draw_field(self.field, self.config, render.ROBOT_COLORS)
-        if self.render_mode == "rgb_array":
-            return frame
-        if self._renderer is None:
-            self._renderer = render.HumanWindow(frame.shape[1], frame.shape[0], self.config.render_fps)
-        self._renderer.show(frame)
-        return None
+        if self._screen is None:
+            self._screen = render.Screen(self.render_mode, self.config.render_fps)
+        return self._screen.present(render.draw_field(self.field, self.config, render.ROBOT_COLORS))
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        if self._screen is not None:
+            self._screen.close()
 
     @property
     def coverage(self) -> float:
@@ -214,23 +215,13 @@ class SweepFieldParallelEnv(ParallelEnv):
                 return poses
         raise LayoutError(f"no room for {self.n_robots} robots around the start of this field")
 
-    def _observe(self, i: int, gain: int, gain_max: int, collided: bool) -> tuple[int, dict[str, Any]]:
+    def _observe(self, i: int, gain: int, gain_max: int, collided: bool) -> tuple[Any, dict[str, Any]]:
         f = self.field
-        obs, d, fs = f.observe(i, self.np_random)
-        area = f.working_area
-        return np.int64(obs), {
-            "coverage": f.swept / area,
-            "coverage_gain": gain / area,
-            "gain_cells": gain,
-            "gain_max": gain_max,
-            "front_swept": float(fs),
-            "position": np.array((f.x[i], f.y[i])),
-            "heading": f.heading[i],
-            "distances": np.array(d),
-            "collided": collided,
-            "lower_bound_steps": self.lower_bound_steps,
-            "robot_overlap": self.robot_overlap,
-        }
+        code, d, fs = f.observe(i, self.np_random)
+        obs = observations.encode(self.config, f, i, code, d, fs, self.egos[i] if self.egos else None)
+        info = f.info(i, gain, gain_max, collided, d, fs, self.lower_bound_steps)
+        info["robot_overlap"] = self.robot_overlap
+        return (np.int64(obs) if self.config.obs_mode == "discrete" else obs), info
 
 
 def parallel_env(n_robots: int = 2, **kwargs: Any) -> SweepFieldParallelEnv:

@@ -110,6 +110,31 @@ def save_png(frame: np.ndarray, path: str) -> None:
         pygame.image.save(surf, tmp, "png")
 
 
+class Screen:
+    """Where frames go: returned (``rgb_array``) or shown in a pygame window opened on first use (``human``)."""
+
+    def __init__(self, render_mode: str | None, fps: int) -> None:
+        self.render_mode, self.fps = render_mode, fps
+        self._window: HumanWindow | None = None
+
+    def present(self, frame: np.ndarray) -> np.ndarray | None:
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._window is None:
+            self._window = HumanWindow(frame.shape[1], frame.shape[0], self.fps)
+        self._window.show(frame)
+        return None
+
+    @property
+    def open(self) -> bool:
+        return self._window is not None
+
+    def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+
+
 class HumanWindow:
     """A pygame window showing frames at ``fps``; imports pygame only when created."""
 

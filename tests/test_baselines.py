@@ -104,6 +104,7 @@ def test_protocol_errors():
         "spiral_stc",
         "dqn",
         "ppo",
+        "ppo_egocentric",
     }
 
 

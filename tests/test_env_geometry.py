@@ -7,21 +7,12 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import disk
 
 import sweep_env
 from sweep_env import FORWARD, ROTATE_LEFT, ROTATE_RIGHT, SweepFieldEnv, decode_obs
 from sweep_env.geometry import HEADING_DIRS, lattice_moves
 from sweep_env.sensors import CLOSE, FAR, NONE
-
-
-def disk(cx: int, cy: int, r: int = 10) -> set[tuple[int, int]]:
-    """Cells (col, row) whose centres lie within r of cell (cx, cy): the footprint, by brute force."""
-    return {
-        (x, y)
-        for x in range(cx - r, cx + r + 1)
-        for y in range(cy - r, cy + r + 1)
-        if (x - cx) ** 2 + (y - cy) ** 2 <= r * r
-    }
 
 
 def field(rows: list[str]) -> str:

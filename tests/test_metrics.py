@@ -6,6 +6,7 @@ import math
 
 import gymnasium as gym
 import pytest
+from helpers import disk
 
 from baselines.experiments.metrics import episode_metrics, mean_coverage_curve, summarize, time_to
 from baselines.experiments.protocol import TrialRecord
@@ -13,15 +14,6 @@ from lcrs_agent import run_episode
 from sweep_env import FORWARD, ROTATE_LEFT, ROTATE_RIGHT
 
 OPEN = "\n".join(["." * 20] * 20)  # 200 x 200 px: start at cell (100, 100), heading east
-
-
-def disk(cx: int, cy: int, r: int = 10) -> set[tuple[int, int]]:
-    return {
-        (x, y)
-        for x in range(cx - r, cx + r + 1)
-        for y in range(cy - r, cy + r + 1)
-        if (x - cx) ** 2 + (y - cy) ** 2 <= r * r
-    }
 
 
 class Script:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -93,6 +94,37 @@ def test_a_team_of_one_is_the_single_robot():
     assert [r.steps for r in single] == [r.steps for r in team]
     assert [r.ret for r in single] == [r.ret for r in team]
     assert [r.coverage_steps for r in single] == [r.coverage_steps for r in team]
+
+
+@pytest.mark.parametrize("obs_mode", ["features", "egocentric"])
+def test_every_observation_mode_and_a_team_of_one_sees_what_the_single_robot_sees(obs_mode):
+    single = gym.make("SweepField-v0", obs_mode=obs_mode, **SMALL, layout_seed=2)
+    team = sweep_env.parallel_env(1, obs_mode=obs_mode, **SMALL, layout_seed=2)
+    assert team.observation_space("robot_0") == single.observation_space
+    a, _ = single.reset(seed=5)
+    b, _ = team.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        for x, y in zip(leaves(a), leaves(b["robot_0"]), strict=True):
+            np.testing.assert_array_equal(x, y)
+        action = int(rng.integers(3))
+        a = single.step(action)[0]
+        b = team.step({"robot_0": action})[0]
+
+
+def test_egocentric_maps_show_the_team_swept_map():
+    env = sweep_env.parallel_env(2, obs_mode="egocentric", **SMALL, layout_seed=2)
+    obs, _ = env.reset(seed=1)
+    assert env.observation_space("robot_1").contains(obs["robot_1"])
+    before = int(obs["robot_1"]["maps"][6].sum())  # swept channel at the coarsest scale
+    for _ in range(8):  # robot 0 sweeps; robot 1 only turns on the spot
+        obs = env.step({"robot_0": 0, "robot_1": 1})[0]
+    assert int(obs["robot_1"]["maps"][6].sum()) > before
+
+
+def leaves(obs) -> list:
+    """The arrays of an observation, in a fixed order (dict observations by key)."""
+    return [obs[k] for k in sorted(obs)] if isinstance(obs, dict) else [obs]
 
 
 def test_shared_team_updates_one_table_and_independent_teams_do_not():

@@ -46,10 +46,10 @@ def test_human_mode_headless():
     env.reset(seed=0)
     for _ in range(5):
         env.step(0)
-    assert env.unwrapped._renderer is not None
+    assert env.unwrapped._screen.open
     env.close()
     env.close()  # idempotent
-    assert env.unwrapped._renderer is None
+    assert not env.unwrapped._screen.open
 
 
 def test_record_video_writes_mp4(tmp_path):
