@@ -55,7 +55,9 @@ READINGS: dict[str, Reading] = {
         ),
         Reading(
             "front_field=footprint",
-            "front field: the whole footprint after the move (the paper's sentence read literally)",
+            "front field: the whole footprint after the move (the paper's sentence read literally); at theta "
+            "0 and 100 % it is the default reading, since the part of that footprint the robot stands on is "
+            "always swept",
             env={"front_field": "footprint"},
         ),
         Reading(
