@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from baselines.experiments import jobs
+from baselines.experiments.compare import compare_specs
 from baselines.experiments.jobs import Executor, RunSpec, execute
 from baselines.experiments.plan import FIG5_MARKS, Plan, fig5_ratio, plan_runs, spearman, steps_to_marks
 from baselines.experiments.protocol import TrialRecord, window_mean
@@ -135,6 +136,21 @@ def test_deep_stage_takes_the_budget_of_the_lcrs_run(tmp_path):
     for _, s in runs["deep"]:
         assert s.budget_from == lcrs.key
         assert budget <= jobs.load_result(tmp_path / "runs", s.key).budget_steps < budget + 1024
+
+
+def test_sb3_budget_factor_scales_the_lcrs_budget(tmp_path):
+    specs = compare_specs(["lcrs", "ppo"], 1, 2, TINY_ENV, budget_factor=2.5, media=False)
+    res = execute(specs, tmp_path, Executor(1))
+    lcrs, ppo = (res[s.key] for s in specs)
+    assert round(2.5 * lcrs.budget_steps) <= ppo.budget_steps < round(2.5 * lcrs.budget_steps) + 1024
+    # The factor is part of the key only when it is not 1, so runs from before it existed keep their keys.
+    plain = compare_specs(["lcrs", "ppo"], 1, 2, TINY_ENV, media=False)
+    assert "budget_factor" not in plain[1].canonical() and plain[1].key != specs[1].key
+    assert plain[0].key == specs[0].key
+    with pytest.raises(ValueError, match=r"budget_factor must be in \(0, 1000\], got 0"):
+        compare_specs(["lcrs", "ppo"], 1, 2, TINY_ENV, budget_factor=0)
+    with pytest.raises(ValueError, match="either sb3_steps or budget_factor"):
+        compare_specs(["lcrs", "ppo"], 1, 2, TINY_ENV, sb3_steps=100, budget_factor=2)
 
 
 def test_runner_on_local_ray(tmp_path):

@@ -36,7 +36,7 @@ COMPARE_DOC = """``python -m baselines.compare``: every agent under one protocol
         --trials 3 --episodes 200 --out runs/compare
 
 Trial i of every agent runs on layout seed i with agent seed i. DQN and PPO
-train on the step budget the LCRS run of the same trial used (or --sb3-steps).
+train on the step budget the LCRS run of the same trial used (times --sb3-budget-factor, or --sb3-steps).
 Writes summary.csv, summary.md, learning_curves.png, final_field_<agent>.png,
 <agent>.mp4 and records.json (every episode of every run, the data behind the rest).
 Each run's result is kept in DIR/runs/: an interrupted comparison, rerun,
@@ -132,6 +132,12 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--eval-episodes", type=int, default=10, help="frozen episodes after learning (learners)")
     p.add_argument("--sb3-steps", type=int, default=None, help="SB3 budget per trial (default: LCRS's steps)")
     p.add_argument(
+        "--sb3-budget-factor",
+        type=float,
+        default=1.0,
+        help="SB3 budget: this many times the steps of the LCRS run of the same trial (default 1)",
+    )
+    p.add_argument(
         "--coverage-goal",
         type=float,
         default=None,
@@ -185,6 +191,7 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
                 env_kwargs,
                 eval_episodes=args.eval_episodes,
                 sb3_steps=args.sb3_steps,
+                budget_factor=args.sb3_budget_factor,
                 media=not args.no_media,
                 agent_kwargs=agent_kwargs,
             )

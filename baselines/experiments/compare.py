@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -54,16 +55,22 @@ def compare_specs(
     *,
     eval_episodes: int = 0,
     sb3_steps: int | None = None,
+    budget_factor: float = 1.0,
     media: bool = True,
     agent_kwargs: dict[str, Any] | None = None,
 ) -> list[RunSpec]:
-    """The runs of a comparison; SB3 agents take the budget of the LCRS run of the same trial.
+    """The runs of a comparison; SB3 agents take ``budget_factor`` times the steps of the LCRS run of the same
+    trial (or ``sb3_steps``).
 
     ``agent_kwargs`` (LCRSConfig fields) go to the LCRS agents only.
     """
     for a in agents:
         entry(a)
     sb3 = [a for a in agents if REGISTRY[a].kind == "sb3"]
+    if not (math.isfinite(budget_factor) and 0 < budget_factor <= 1000):
+        raise ValueError(f"budget_factor must be in (0, 1000], got {budget_factor!r}")
+    if budget_factor != 1.0 and sb3_steps is not None:
+        raise ValueError("give either sb3_steps or budget_factor, not both")
     if sb3 and sb3_steps is None and "lcrs" not in agents:
         raise ValueError(f"{', '.join(sb3)} train on the LCRS run's step budget: include lcrs or pass --sb3-steps")
     specs: list[RunSpec] = []
@@ -80,6 +87,7 @@ def compare_specs(
                 eval_episodes=eval_episodes,
                 budget_from=budget_from,
                 sb3_steps=sb3_steps if a in sb3 else None,
+                budget_factor=budget_factor if budget_from else 1.0,
                 media=a if media and t == 0 else None,
             )
             if a == "lcrs":

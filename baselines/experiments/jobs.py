@@ -45,12 +45,17 @@ class RunSpec:
     budget_from: str | None = None
     """Key of the run whose ``budget_steps`` an SB3 run trains on (the LCRS run of its trial)."""
     sb3_steps: int | None = None
+    budget_factor: float = 1.0
+    """An SB3 run with ``budget_from`` trains on this many times that run's steps."""
     media: str | None = None
     """Write ``<media>.mp4`` and ``final_field_<media>.png`` of one frozen episode."""
     video: bool = True
 
     def canonical(self) -> dict[str, Any]:
-        return json.loads(json.dumps({**asdict(self), "version": RESULT_VERSION}, sort_keys=True))
+        fields = asdict(self)
+        if fields["budget_factor"] == 1.0:  # the keys of runs from before the field existed stay valid
+            del fields["budget_factor"]
+        return json.loads(json.dumps({**fields, "version": RESULT_VERSION}, sort_keys=True))
 
     @property
     def key(self) -> str:
@@ -215,7 +220,7 @@ def _execute(specs: list[RunSpec], folder: Path, executor: Executor, progress: b
                     f"run {s.key} takes its budget from run {s.budget_from}, which has no result: "
                     "run it first (sweepfield reproduce runs the paper stage before the deep one)"
                 )
-            second.append((s, source.budget_steps))
+            second.append((s, round(source.budget_steps * s.budget_factor)))
         executor.map(second, done)
     finally:
         if bar is not None:
