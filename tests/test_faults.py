@@ -150,6 +150,21 @@ def test_compare_refuses_an_empty_agent_list_and_names_its_window(tmp_path):
     assert "last 3 learning episodes (all 3 episodes" in text and "last 100" not in text
 
 
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--sb3-budget-factor", "0"], "--sb3-budget-factor must be in (0, 1000], got 0.0"),
+        (["--sb3-budget-factor", "nan"], "--sb3-budget-factor must be in (0, 1000], got nan"),
+        (["--sb3-budget-factor", "2", "--sb3-steps", "5000"], "give --sb3-steps or --sb3-budget-factor, not both"),
+    ],
+)
+def test_compare_checks_the_sb3_budget(tmp_path, extra, message):
+    with pytest.raises(SystemExit) as err:
+        compare(["--agents", "lcrs,ppo", *extra, "--out", str(tmp_path)])
+    assert message in one_line(err)
+    assert not (tmp_path / "runs").exists()
+
+
 def test_an_unreachable_ray_address_fails_fast(tmp_path):
     t0 = time.perf_counter()
     with pytest.raises(SystemExit) as err:
