@@ -5,9 +5,9 @@
 Trains LCRS and plain sarsa (the paper's variant without alpha and macros) for
 ``--episodes`` episodes each in one fixed field (layout seed 0), prints the
 mean steps per episode as training goes, compares both with a uniform-random
-policy and the zero-overlap lower bound, then records one episode of the
-trained LCRS agent (frozen) as ``lcrs.mp4`` and its final field as
-``final_field.png``.
+policy, the on-line planner BA* (which also knows its pose) and the zero-overlap
+lower bound, then records one episode of the trained LCRS agent (frozen) as
+``lcrs.mp4`` and its final field as ``final_field.png``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ import gymnasium as gym
 import numpy as np
 
 import sweep_env
-from baselines import RandomPolicy
+from baselines import BAStar, RandomPolicy
+from baselines.planners import PoseObservation
 from lcrs_agent import make_variant, run_episode, train
 from lcrs_agent.cli import fifths
 from sweep_env.render import save_png
@@ -52,6 +53,7 @@ def main() -> None:
     rand = [run_episode(env, RandomPolicy(seed=i), seed=i) for i in range(3)]
     bound = rand[0].lower_bound_steps
     rand_mean = float(np.mean([r.steps for r in rand]))
+    ba_star = run_episode(PoseObservation(env), BAStar(), seed=0).steps  # deterministic on a fixed field
 
     print(f"\nmean steps to {env.unwrapped.config.coverage_goal:.0%} coverage, layout seed {args.layout_seed}:")
     print(f"{'agent':28s} {'steps':>8s} {'/ random':>9s} {'/ lower bound':>14s}")
@@ -61,6 +63,7 @@ def main() -> None:
             f"{variant + f' (episodes {half}-{args.episodes - 1})':28s} {m:8.0f} {m / rand_mean:9.2f} {m / bound:14.2f}"
         )
     print(f"{'random policy (3 episodes)':28s} {rand_mean:8.0f} {1.0:9.2f} {rand_mean / bound:14.2f}")
+    print(f"{'BA* planner (knows its pose)':28s} {ba_star:8d} {ba_star / rand_mean:9.2f} {ba_star / bound:14.2f}")
     print(f"{'zero-overlap lower bound':28s} {bound:8d}")
 
     agent = results["lcrs"][1]
