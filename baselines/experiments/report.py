@@ -58,6 +58,8 @@ class Context:
     theta_rows: list[tuple[float, float, float, int]] = field(default_factory=list)
     t4: dict[str, tuple[float, float, int]] = field(default_factory=dict)
     cut: dict[str, list[int]] = field(default_factory=dict)
+    timing: list[dict[str, Any]] = field(default_factory=list)
+    """timing.json: one entry per stage call (wall time, workers, the machine's CartPole rate)."""
 
     @property
     def window(self) -> tuple[int, int]:
@@ -405,6 +407,10 @@ def experiment4(ctx: Context) -> list[str]:
         rho = spearman([c[0] for c in curve], [c[1] for c in curve])
         order = sorted(variants, key=lambda v: variants[v][0])
         all_mean = float(np.mean([window_mean(r, 0, len(r.episodes)) for r in lcrs_all]))
+        specs = [lcrs_spec(plan, th, t, "lcrs", reading) for th in plan.sens_thetas for t in trials]
+        specs += [lcrs_spec(plan, 1.0, t, v, reading) for v in VARIANTS if v != "lcrs" for t in trials]
+        specs += [heuristic_spec(plan, "random_bounce", t, reading) for t in trials]
+        seconds = sum(r.seconds for r in ctx.records(specs))
         bounce_mean = float(np.mean([window_mean(r, 0, len(r.episodes)) for r in bounce]))
         rows.append(
             {
@@ -415,6 +421,7 @@ def experiment4(ctx: Context) -> list[str]:
                 "sarsa_lcrs": variants["sarsa"][0] / variants["lcrs"][0],
                 "lcrs_bounce": all_mean / bounce_mean,
                 "lcrs": variants["lcrs"],
+                "seconds": seconds,
             }
         )
     md = [
@@ -427,17 +434,18 @@ def experiment4(ctx: Context) -> list[str]:
         f"{ctx.window[0]}-{ctx.window[1] - 1}; LCRS / RandomBounce compares means over all episodes, as Fig. 9 does.",
         "",
         "| reading | Spearman(theta, steps) | steps 100 % / 0 % | Table IV order | sarsa / LCRS "
-        "| LCRS / RandomBounce | LCRS steps at 100 % (std) |",
-        "| --- | ---: | ---: | --- | ---: | ---: | ---: |",
+        "| LCRS / RandomBounce | LCRS steps at 100 % (std) | run time |",
+        "| --- | ---: | ---: | --- | ---: | ---: | ---: | ---: |",
         f"| **paper** | falls (< 0) | < 1 | {' < '.join(PAPER_ORDER)} | "
         f"{PAPER_TABLE4['sarsa'] / PAPER_TABLE4['lcrs']:.2f} | {PAPER_LCRS_0_199 / PAPER_HEURISTICS:.2f} "
-        f"(Heuristics) | {PAPER_TABLE4['lcrs']} |",
+        f"(Heuristics) | {PAPER_TABLE4['lcrs']} | |",
     ]
     sentences = []
     for r in rows:
         md.append(
             f"| {r['reading'].name} | {r['rho']:+.2f} | {r['hi_lo']:.2f} | {' < '.join(r['order'])} | "
-            f"{r['sarsa_lcrs']:.2f} | {r['lcrs_bounce']:.2f} | {r['lcrs'][0]:.0f} ({r['lcrs'][1]:.0f}) |"
+            f"{r['sarsa_lcrs']:.2f} | {r['lcrs_bounce']:.2f} | {r['lcrs'][0]:.0f} ({r['lcrs'][1]:.0f}) | "
+            f"{r['seconds']:.0f} s |"
         )
         claims = {
             "steps fall as theta grows": r["rho"] <= -0.7 and r["hi_lo"] < 1.0,
@@ -459,13 +467,38 @@ def experiment4(ctx: Context) -> list[str]:
             "",
             "A claim counts as reproduced when: Spearman <= -0.7 and 100 % / 0 % < 1 (steps fall as theta grows); "
             "the four variants in the paper's order; LCRS the lowest, sarsa the highest of the four; "
-            "LCRS / RandomBounce < 1. With 5 trials the spread over layouts is large (last column): an order "
-            "between two variants a few per cent apart is not a finding.",
+            f"LCRS / RandomBounce < 1. With {plan.sens_trials} trials the spread over layouts is large (the std "
+            "column): an order between two variants a few per cent apart is not a finding. Run time: the summed "
+            "time of the reading's runs in one process each (runs shared with other readings or stages count in "
+            "each).",
             "",
             *sentences,
+            *_stage_time(ctx, "sensitivity", rows),
         ]
     md.append("")
     return md
+
+
+def _stage_time(ctx: Context, stage: str, rows: list[dict[str, Any]]) -> list[str]:
+    """The stage's wall time against its 30 min aim on a 2-core machine, with the most expensive reading."""
+    calls = [t for t in ctx.timing if t.get("stage") == stage and t.get("new_runs")]
+    if not calls or not rows:
+        return []
+    wall = sum(t["wall_seconds"] for t in calls)
+    last = calls[-1]
+    top = max(rows, key=lambda r: r["seconds"])
+    share = top["seconds"] / sum(r["seconds"] for r in rows)
+    text = (
+        f"The stage took {wall:.0f} s ({wall / 60:.1f} min) on {last['workers']} workers, at a CartPole-v1 rate "
+        f"of {last.get('cartpole_steps_per_s', 0):.0f} steps/s; the costliest reading is {top['reading'].name} "
+        f"({share:.0%} of the run time above)."
+    )
+    if wall > 1800:
+        text += (
+            f" That is more than the 30 min it is meant to take on a 2-core machine; {ctx.plan.sens_trials} "
+            "trials are kept, as fewer would make the orders between variants noisier still."
+        )
+    return ["", text]
 
 
 def experiment5(ctx: Context) -> list[str]:
@@ -485,16 +518,17 @@ def experiment5(ctx: Context) -> list[str]:
             per = [window_mean(r, lo, hi) for r in recs]
             mean = float(np.mean(per))
             overlap = [e.get("robot_overlap", 0.0) for r in recs for e in r.episodes[lo:hi]]
+            cut = float(np.mean([not e["terminated"] for r in recs for e in r.episodes[lo:hi]]))
             if k == 1:
                 base = mean
             speed = base / mean if base else float("nan")
-            rows.append((agent, k, mean, float(np.std(per)), speed, float(np.mean(overlap)), len(recs)))
+            rows.append((agent, k, mean, float(np.std(per)), speed, float(np.mean(overlap)), cut))
             curves.setdefault(agent, []).append((k, speed))
     if not rows:
         return []
     fig, ax = plt.subplots(figsize=(6.5, 4))
     ks = list(plan.multi_robots)
-    ax.plot(ks, ks, color="k", ls="--", lw=1, label="ideal: k")
+    ax.plot(ks, ks, color="k", ls="--", lw=1, label="k: an even split")
     for agent, pts in curves.items():
         ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=agent)
     ax.set_xlabel("robots k")
@@ -509,25 +543,38 @@ def experiment5(ctx: Context) -> list[str]:
         f"Teams of k robots on one field (`sweep_env.parallel_env`, docs/multi.md), theta = 100 %, "
         f"{plan.multi_trials} trials (trial i: layout seed i), {plan.episodes} episodes; team steps to the goal, "
         f"mean over episodes {lo}-{hi - 1} then over trials. The speed-up is the team steps of one robot over "
-        "those of k (ideal: k); the overlap between robots is the share of swept cells that more than one robot "
-        "swept. `lcrs`: one agent per robot; `lcrs_shared`: every robot updates one set of macros and values. "
-        "With one robot both are LCRS of experiments 1-2.",
+        "those of k (k if the robots split the work evenly); the overlap between robots is the share of swept "
+        "cells that more than one robot swept. `lcrs`: one agent per robot; `lcrs_shared`: every robot updates "
+        "one set of macros and values. With one robot both are LCRS of experiments 1-2.",
         "",
         "![speed-up](figures/multi_speedup.png)",
         "",
-        "| agent | robots | team steps | std over trials | speed-up | speed-up / k | overlap between robots |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| agent | robots | team steps | std over trials | speed-up | speed-up / k | overlap between robots "
+        "| episodes cut |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
         *[
-            f"| {a} | {k} | {m:.0f} | {sd:.0f} | {sp:.2f} | {sp / k:.2f} | {ov:.1%} |"
-            for a, k, m, sd, sp, ov, _ in rows
+            f"| {a} | {k} | {m:.0f} | {sd:.0f} | {sp:.2f} | {sp / k:.2f} | {ov:.1%} | {c:.1%} |"
+            for a, k, m, sd, sp, ov, c in rows
         ],
         "",
     ]
+    above = [r for r in rows if r[1] > 1 and r[4] / r[1] > 1.05]
+    if above:
+        a, k, *_ = max(above, key=lambda r: r[4] / r[1])
+        one = next(r for r in rows if r[0] == a and r[1] == 1)
+        md += [
+            f"A speed-up above k (up to {max(r[4] / r[1] for r in above):.2f} k, {a} with {k} robots) means the team "
+            "beats k robots' share of one robot's work. Two things likely contribute (neither is measured "
+            "apart here): a team starts spread around the centre, each robot facing outwards, so it reaches "
+            "early the far pockets one robot reaches last; and one robot's mean holds its slowest episodes "
+            f"({a}: {one[6]:.1%} of them cut at the time limit with one robot).",
+            "",
+        ]
     best = {a: max((r for r in rows if r[0] == a), key=lambda r: r[1]) for a in curves}
     ctx.findings.append(
         "Several robots (the paper's future work): with "
         + "; ".join(
-            f"{a}, {r[1]} robots take {r[2]:.0f} team steps, a speed-up of {r[4]:.2f} (ideal {r[1]}), "
+            f"{a}, {r[1]} robots take {r[2]:.0f} team steps, a speed-up of {r[4]:.2f} (an even split: {r[1]}), "
             f"{r[5]:.0%} of the swept cells swept by more than one"
             for a, r in best.items()
         )
@@ -611,7 +658,7 @@ def build_report(run_dir: Path, dest: Path) -> str:
     figs = dest / "figures"
     figs.mkdir(parents=True, exist_ok=True)
     load = functools.cache(partial(load_result, run_dir / "runs"))  # sections share runs: read each file once
-    ctx = Context(plan, run_dir, figs, load)
+    ctx = Context(plan, run_dir, figs, load, timing=timing)
     md = header(ctx, timing)
     for section in (experiment1, experiment2, experiment3, fig6, experiment4, experiment5, cut_table, discussion):
         md += section(ctx)
