@@ -60,6 +60,9 @@ class SweepFieldVectorEnv(VectorEnv):
         self.layouts: list[Layout | None] = [self.pinned] * n
         self._allocated = False
         self._autoreset = np.zeros(n, dtype=bool)
+        # Every info key is present in every env: one read-only all-True mask serves as each "_key" mask.
+        self._all = np.ones(n, dtype=bool)
+        self._all.flags.writeable = False
         self.egos = [observations.EgoMaps(cfg) for _ in range(n)] if cfg.obs_mode == "egocentric" else None
 
     # ------------------------------------------------------------------ setup
@@ -246,8 +249,7 @@ class SweepFieldVectorEnv(VectorEnv):
 
     def _sweep(self, idx: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """Sweep the footprints of envs ``idx`` at ``cells``; return the cells each newly swept."""
-        flat = cells[:, None] + self.footprint[None, :]
-        where = flat + self.base[idx, None]
+        where = (cells + self.base[idx])[:, None] + self.footprint
         fresh = self.flat_state[where] == UNSWEPT
         self.flat_state[where] = SWEPT
         gain = fresh.sum(axis=1, dtype=np.int16).astype(np.int64)
@@ -255,7 +257,7 @@ class SweepFieldVectorEnv(VectorEnv):
         if self.egos is not None:
             for k, i in enumerate(idx):
                 if gain[k]:
-                    self.egos[i].swept(flat[k][fresh[k]])
+                    self.egos[i].swept(where[k][fresh[k]] - self.base[i])
         return gain
 
     def _sensor_steps(self) -> tuple[np.ndarray, np.ndarray]:
@@ -317,10 +319,9 @@ class SweepFieldVectorEnv(VectorEnv):
             "lower_bound_steps": self.lower.copy(),
         }
         # Gymnasium's vector infos: every key with its "_key" mask of the envs that have it (all of them here).
-        masks = np.ones((len(values), n), dtype=bool)
         info: dict[str, Any] = {}
-        for (key, value), mask in zip(values.items(), masks, strict=True):
-            info[key], info[f"_{key}"] = value, mask
+        for key, value in values.items():
+            info[key], info[f"_{key}"] = value, self._all
         if cfg.obs_mode == "discrete":
             return code, info
         feats = np.empty((n, 7), dtype=np.float32)
