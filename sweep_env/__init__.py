@@ -30,7 +30,7 @@ except PackageNotFoundError:  # run from a source tree that was never installed
     __version__ = "0+unknown"
 
 ENV_ID = "SweepField-v0"
-# A uniform-random policy needs a median of 13.8k and at most 46k steps for 80 % on the default
+# A uniform-random policy needs a median of 13.6k and at most 28k steps for 80 % on the default
 # field (40 episodes, benchmarks/random_episode_length.py): 100k truncates no random episode seen
 # and still bounds a stuck learner's episode.
 MAX_EPISODE_STEPS = 100_000
