@@ -100,6 +100,10 @@ class SB3Agent:
         self.env = TrackEpisodes(env, curve_every)
         params = {**HYPERPARAMS[algo], **overrides}
         self.model = cls(POLICIES[algo], self.env, seed=seed, device="cpu", verbose=0, **params)
+        # A logger with no outputs: SB3's default one makes an empty SB3-<time> folder in /tmp per model.
+        from stable_baselines3.common.logger import Logger
+
+        self.model.set_logger(Logger(folder=None, output_formats=[]))
         self.deterministic = deterministic
 
     def learn(self, total_timesteps: int) -> list[EpisodeResult]:

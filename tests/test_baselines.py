@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import tempfile
 
 import gymnasium as gym
 import numpy as np
@@ -70,8 +71,12 @@ def test_random_bounce_is_reproducible_from_its_seed():
 
 
 @pytest.mark.parametrize("algo", ["dqn", "ppo"])
-def test_sb3_trains_a_tiny_budget_and_evaluates(algo, tmp_path):
+def test_sb3_trains_a_tiny_budget_and_evaluates(algo, tmp_path, monkeypatch):
     pytest.importorskip("stable_baselines3")
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setenv("SB3_LOGDIR", str(scratch / "sb3-log"))  # where SB3's default logger would write
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     rec = run_trial(algo, 0, 0, {**TINY, "max_episode_steps": 1500}, eval_episodes=1, budget_steps=3000)
     assert 3000 <= rec.budget_steps < 3000 + 1024 and sum(e["steps"] for e in rec.episodes) <= rec.budget_steps
     assert len(rec.episodes) >= 1 and len(rec.eval_episodes) == 1
@@ -82,6 +87,7 @@ def test_sb3_trains_a_tiny_budget_and_evaluates(algo, tmp_path):
     agent.learn(500)
     agent.save(tmp_path / "model.zip")
     assert (tmp_path / "model.zip").stat().st_size > 1000
+    assert [p.name for p in scratch.iterdir() if p.name.startswith(("SB3-", "sb3-log"))] == []  # no log folders
 
 
 def test_protocol_errors():
