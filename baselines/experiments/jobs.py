@@ -113,6 +113,20 @@ def check_reachable(address: str, timeout: float = 5.0) -> None:
         raise ValueError(f"cannot reach a Ray cluster at --ray {address}: {err}") from None
 
 
+def _exit_with(parent: int) -> None:
+    """Worker initializer: exit when the driver is gone (killed with SIGKILL, a pool's workers would wait for
+    ever: each holds a writing end of its own call queue, so it never reads end-of-file)."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="exit-with-driver").start()
+
+
 class Executor:
     """Runs ``_job`` calls inline, in local processes, or as Ray tasks."""
 
@@ -131,7 +145,9 @@ class Executor:
                 done(spec, _job(spec, budget))
         else:
             ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx) as pool:
+            with ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=ctx, initializer=_exit_with, initargs=(os.getpid(),)
+            ) as pool:
                 pending = {pool.submit(_job, s, b): s for s, b in calls}
                 while pending:
                     finished, _ = wait(pending, return_when=FIRST_COMPLETED)
