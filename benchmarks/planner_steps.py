@@ -1,0 +1,56 @@
+"""Where the planners' steps go: T80 / lower bound and the step breakdown on layout seeds 0-9.
+
+Run ``python benchmarks/planner_steps.py``; it prints, per planner and layout
+seed, the steps to 80 %, their ratio to the zero-overlap lower bound, forward
+moves, rotations, blocked moves, overlap and (BA*) the backtracks, then the
+means over the seeds. One episode per seed (the planners do not learn; the
+start pose is the episode's, reset seed 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import gymnasium as gym
+import numpy as np
+
+import sweep_env  # noqa: F401  (registers SweepField-v0)
+from baselines.planners import BAStar, PoseObservation, SpiralSTC
+from lcrs_agent import run_episode
+
+PLANNERS = {"ba_star": BAStar, "spiral_stc": SpiralSTC}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--planners", default="ba_star,spiral_stc", help="comma-separated, from: ba_star, spiral_stc")
+    p.add_argument("--seeds", type=int, default=10, help="layout seeds 0 .. N-1")
+    p.add_argument("--cap", type=int, default=30_000, help="step limit of an episode")
+    args = p.parse_args()
+    names = args.planners.split(",")
+    for name in names:
+        if name not in PLANNERS:
+            p.error(f"--planners: unknown planner {name!r}; choose from {', '.join(PLANNERS)}")
+    if args.seeds < 1:
+        p.error("--seeds must be >= 1")
+    for name in names:
+        rows = []
+        print(f"{name}: seed  T80  T80/LB  forward  rotations  blocked  overlap  backtracks  done")
+        for seed in range(args.seeds):
+            env = PoseObservation(gym.make("SweepField-v0", layout_seed=seed, max_episode_steps=args.cap))
+            policy = PLANNERS[name](seed=seed)
+            res = run_episode(env, policy, seed=0)
+            env.close()
+            backtracks = getattr(policy, "backtracks", float("nan"))  # BA* only
+            row = (res.steps / res.lower_bound_steps, res.forward, res.rotations, res.blocked, res.overlap, backtracks)
+            rows.append(row)
+            print(
+                f"{name}: {seed:4d} {res.steps:5d} {row[0]:7.2f} {res.forward:8d} {res.rotations:10d} "
+                f"{res.blocked:8d} {res.overlap:8.2f} {backtracks:11.0f}  {res.terminated}"
+            )
+        m = np.mean(np.array(rows, dtype=float), axis=0)
+        print(f"{name}: mean       {m[0]:7.2f} {m[1]:8.1f} {m[2]:10.1f} {m[3]:8.1f} {m[4]:8.2f} {m[5]:11.1f}\n")
+
+
+if __name__ == "__main__":
+    main()
