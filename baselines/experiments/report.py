@@ -385,45 +385,53 @@ def fig6(ctx: Context) -> list[str]:
     ]
 
 
+def _sensitivity_row(ctx: Context, name: str, trials: range) -> dict[str, Any] | None:
+    """One reading of Experiment 4 over ``trials``; None while its runs are missing."""
+    plan = ctx.plan
+    reading = READINGS[name]
+    curve = [(th, ctx.mean_std([lcrs_spec(plan, th, t, "lcrs", reading) for t in trials])) for th in plan.sens_thetas]
+    curve = [(th, ms[0]) for th, ms in curve if ms]
+    variants = {v: ctx.mean_std([lcrs_spec(plan, 1.0, t, v, reading) for t in trials]) for v in VARIANTS}
+    variants = {v: ms for v, ms in variants.items() if ms}
+    lcrs_all = ctx.records([lcrs_spec(plan, 1.0, t, "lcrs", reading) for t in trials])
+    bounce = ctx.records([heuristic_spec(plan, "random_bounce", t, reading) for t in trials])
+    if len(curve) < 3 or len(variants) < 4 or not lcrs_all or not bounce:
+        return None
+    specs = [lcrs_spec(plan, th, t, "lcrs", reading) for th in plan.sens_thetas for t in trials]
+    specs += [lcrs_spec(plan, 1.0, t, v, reading) for v in VARIANTS if v != "lcrs" for t in trials]
+    specs += [heuristic_spec(plan, "random_bounce", t, reading) for t in trials]
+    all_mean = float(np.mean([window_mean(r, 0, len(r.episodes)) for r in lcrs_all]))
+    bounce_mean = float(np.mean([window_mean(r, 0, len(r.episodes)) for r in bounce]))
+    return {
+        "reading": reading,
+        "rho": spearman([c[0] for c in curve], [c[1] for c in curve]),
+        "hi_lo": curve[-1][1] / curve[0][1],
+        "order": sorted(variants, key=lambda v: variants[v][0]),
+        "sarsa_lcrs": variants["sarsa"][0] / variants["lcrs"][0],
+        "lcrs_bounce": all_mean / bounce_mean,
+        "lcrs": variants["lcrs"],
+        "seconds": sum(r.seconds for r in ctx.records(specs)),
+    }
+
+
+def _claims(row: dict[str, Any]) -> dict[str, bool]:
+    """Which of the paper's claims a reading reproduces (the rule is stated under the table)."""
+    return {
+        "steps fall as theta grows": row["rho"] <= -0.7 and row["hi_lo"] < 1.0,
+        "Table IV's order": row["order"] == PAPER_ORDER,
+        "LCRS best of the four": row["order"][0] == "lcrs",
+        "sarsa worst of the four": row["order"][-1] == "sarsa",
+        "LCRS faster than a heuristic": row["lcrs_bounce"] < 1.0,
+    }
+
+
 def experiment4(ctx: Context) -> list[str]:
     """Sensitivity: how much the paper's conclusions hang on the choices it leaves open."""
     plan = ctx.plan
     if not plan.readings:
         return []
-    trials = range(plan.sens_trials)
-    rows = []
-    for name in plan.readings:
-        reading = READINGS[name]
-        curve = [
-            (th, ctx.mean_std([lcrs_spec(plan, th, t, "lcrs", reading) for t in trials])) for th in plan.sens_thetas
-        ]
-        curve = [(th, ms[0]) for th, ms in curve if ms]
-        variants = {v: ctx.mean_std([lcrs_spec(plan, 1.0, t, v, reading) for t in trials]) for v in VARIANTS}
-        variants = {v: ms for v, ms in variants.items() if ms}
-        lcrs_all = ctx.records([lcrs_spec(plan, 1.0, t, "lcrs", reading) for t in trials])
-        bounce = ctx.records([heuristic_spec(plan, "random_bounce", t, reading) for t in trials])
-        if len(curve) < 3 or len(variants) < 4 or not lcrs_all or not bounce:
-            continue
-        rho = spearman([c[0] for c in curve], [c[1] for c in curve])
-        order = sorted(variants, key=lambda v: variants[v][0])
-        all_mean = float(np.mean([window_mean(r, 0, len(r.episodes)) for r in lcrs_all]))
-        specs = [lcrs_spec(plan, th, t, "lcrs", reading) for th in plan.sens_thetas for t in trials]
-        specs += [lcrs_spec(plan, 1.0, t, v, reading) for v in VARIANTS if v != "lcrs" for t in trials]
-        specs += [heuristic_spec(plan, "random_bounce", t, reading) for t in trials]
-        seconds = sum(r.seconds for r in ctx.records(specs))
-        bounce_mean = float(np.mean([window_mean(r, 0, len(r.episodes)) for r in bounce]))
-        rows.append(
-            {
-                "reading": reading,
-                "rho": rho,
-                "hi_lo": curve[-1][1] / curve[0][1],
-                "order": order,
-                "sarsa_lcrs": variants["sarsa"][0] / variants["lcrs"][0],
-                "lcrs_bounce": all_mean / bounce_mean,
-                "lcrs": variants["lcrs"],
-                "seconds": seconds,
-            }
-        )
+    found = [_sensitivity_row(ctx, name, range(plan.sens_trials)) for name in plan.readings]
+    rows = [r for r in found if r is not None]
     md = [
         "## Experiment 4: how much the conclusions hang on the paper's open choices",
         "",
@@ -447,13 +455,7 @@ def experiment4(ctx: Context) -> list[str]:
             f"{r['sarsa_lcrs']:.2f} | {r['lcrs_bounce']:.2f} | {r['lcrs'][0]:.0f} ({r['lcrs'][1]:.0f}) | "
             f"{r['seconds']:.0f} s |"
         )
-        claims = {
-            "steps fall as theta grows": r["rho"] <= -0.7 and r["hi_lo"] < 1.0,
-            "Table IV's order": r["order"] == PAPER_ORDER,
-            "LCRS best of the four": r["order"][0] == "lcrs",
-            "sarsa worst of the four": r["order"][-1] == "sarsa",
-            "LCRS faster than a heuristic": r["lcrs_bounce"] < 1.0,
-        }
+        claims = _claims(r)
         yes = [c for c, ok in claims.items() if ok]
         no = [c for c, ok in claims.items() if not ok]
         sentences.append(
@@ -480,7 +482,9 @@ def experiment4(ctx: Context) -> list[str]:
 
 
 def _stage_time(ctx: Context, stage: str, rows: list[dict[str, Any]]) -> list[str]:
-    """The stage's wall time against its 30 min aim on a 2-core machine, with the most expensive reading."""
+    """The stage's wall time against its 30 min aim on a 2-core machine, with the most expensive reading.
+
+    Over the aim, it also says what the first 3 trials alone (what would fit) conclude differently."""
     calls = [t for t in ctx.timing if t.get("stage") == stage and t.get("new_runs")]
     if not calls or not rows:
         return []
@@ -493,11 +497,33 @@ def _stage_time(ctx: Context, stage: str, rows: list[dict[str, Any]]) -> list[st
         f"of {last.get('cartpole_steps_per_s', 0):.0f} steps/s; the costliest reading is {top['reading'].name} "
         f"({share:.0%} of the run time above)."
     )
-    if wall > 1800:
-        text += (
-            f" That is more than the 30 min it is meant to take on a 2-core machine; {ctx.plan.sens_trials} "
-            "trials are kept, as fewer would make the orders between variants noisier still."
-        )
+    few = 3
+    if wall > 1800 and ctx.plan.sens_trials > few:
+        text += " That is more than the 30 min it is meant to take on a 2-core machine. "
+        changed = []
+        for r in rows:
+            sub = _sensitivity_row(ctx, r["reading"].name, range(few))
+            if sub is None:
+                continue
+            full, part = _claims(r), _claims(sub)
+            for claim in full:
+                if full[claim] != part[claim]:
+                    how = "would be lost" if full[claim] else "would appear"
+                    changed.append(
+                        f"{r['reading'].name}: {claim} {how} (Spearman {sub['rho']:+.2f})"
+                        if claim.startswith("steps fall")
+                        else f"{r['reading'].name}: {claim} {how}"
+                    )
+        if changed:
+            text += (
+                f"With trials 0-{few - 1} only (about {few}/{ctx.plan.sens_trials} of the time), these conclusions "
+                f"would change: {'; '.join(changed)}. So all {ctx.plan.sens_trials} trials are kept."
+            )
+        else:
+            text += (
+                f"Trials 0-{few - 1} alone reach the same conclusions on every reading; {ctx.plan.sens_trials} "
+                "trials are kept for the spread."
+            )
     return ["", text]
 
 
