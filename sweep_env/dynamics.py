@@ -265,6 +265,21 @@ class Field:
         """Rotate robot ``i`` by ``turn`` * 45 degrees (+1 left, -1 right)."""
         self.heading[i] = (self.heading[i] + turn) % 8
 
+    def act(self, i: int, action: int, rng: np.random.Generator) -> tuple[int, int, bool, float]:
+        """Robot ``i`` takes ``action`` (0 forward, 1 rotate left, 2 rotate right): returns
+        (cells newly swept, Delta S_max of the move, blocked, reward of eq. 3)."""
+        gain_max = self.body.gain_max[self.heading[i]]  # Delta S_max of this step's move
+        gain, collided = 0, False
+        if action == 0:
+            gain, collided = self.forward(i, rng)
+        else:
+            self.rotate(i, 1 if action == 1 else -1)
+        # Eq. (3): (Delta S_t - Delta S_max / 2) / (Delta S_max / 2), both in cells.
+        reward = 2.0 * gain / gain_max - 1.0
+        if reward > 1.0:  # only with motion_noise: a longer-than-nominal step
+            reward = 1.0
+        return gain, gain_max, collided, reward
+
     # ------------------------------------------------------------ sensing
     def sensor_steps(self, i: int) -> tuple[int, int, int]:
         """Lattice cell steps the front, left and right sensors of robot ``i`` read (other robots included)."""

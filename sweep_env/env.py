@@ -12,7 +12,7 @@ from gymnasium import spaces
 from sweep_env import observations
 from sweep_env.config import SweepConfig
 from sweep_env.dynamics import Field
-from sweep_env.layout import Layout, make_layout
+from sweep_env.layout import Layout, make_layout, pinned_layout
 
 FORWARD, ROTATE_LEFT, ROTATE_RIGHT = 0, 1, 2
 ACTION_NAMES = ("forward", "rotate_left", "rotate_right")
@@ -46,11 +46,9 @@ class SweepFieldEnv(gym.Env):
         self.ego = observations.EgoMaps(cfg) if cfg.obs_mode == "egocentric" else None
         if self.ego is not None:
             self.field.listeners.append(self.ego)
-        self.layout: Layout | None = None
-        if cfg.obstacle_grid is not None:
-            self._set_layout(make_layout(cfg, None))
-        elif cfg.layout_seed is not None:  # the paper's protocol: learn in one field
-            self._set_layout(make_layout(cfg, np.random.default_rng(cfg.layout_seed)))
+        self.layout: Layout | None = pinned_layout(cfg)
+        if self.layout is not None:
+            self._set_layout(self.layout)
         self._screen: Any = None
         self._started = False
 
@@ -60,7 +58,7 @@ class SweepFieldEnv(gym.Env):
         if options:
             raise ValueError(f"reset options are not supported, got {sorted(options)}")
         cfg = self.config
-        if self.layout is None or (cfg.layout_seed is None and cfg.obstacle_grid is None):
+        if cfg.layout_seed is None and cfg.obstacle_grid is None:  # not pinned: a new layout every reset
             self._set_layout(make_layout(cfg, self.np_random))
         f = self.field
         row, col = self.layout.start
@@ -81,16 +79,7 @@ class SweepFieldEnv(gym.Env):
         if action not in (0, 1, 2):  # accepts Python and numpy integers
             raise ValueError(f"action must be 0 (forward), 1 (rotate left) or 2 (rotate right), got {action!r}")
         f = self.field
-        gain_max = f.body.gain_max[f.heading[0]]  # Delta S_max of this step's move
-        gain, collided = 0, False
-        if action == FORWARD:
-            gain, collided = f.forward(0, self.np_random)
-        else:
-            f.rotate(0, 1 if action == ROTATE_LEFT else -1)
-        # Eq. (3): (Delta S_t - Delta S_max / 2) / (Delta S_max / 2), both in cells.
-        reward = 2.0 * gain / gain_max - 1.0
-        if reward > 1.0:  # only with motion_noise: a longer-than-nominal step
-            reward = 1.0
+        gain, gain_max, collided, reward = f.act(0, action, self.np_random)  # the move and eq. (3)
         terminated = f.swept >= f.target
         obs, info = self._observe(gain, gain_max, collided)
         if self.render_mode == "human":

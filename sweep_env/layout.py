@@ -258,6 +258,16 @@ def goal_cells(goal: float, working_area: int) -> int:
     return math.ceil(goal * working_area - 1e-9)
 
 
+def pinned_layout(cfg: SweepConfig) -> Layout | None:
+    """The layout an env keeps for its life: the custom map, or the one ``layout_seed`` draws (the paper's
+    protocol: learn in one field); None when every reset draws a new one from the env's generator."""
+    if cfg.obstacle_grid is not None:
+        return make_layout(cfg, None)
+    if cfg.layout_seed is not None:
+        return make_layout(cfg, np.random.default_rng(cfg.layout_seed))
+    return None
+
+
 def make_layout(cfg: SweepConfig, rng: np.random.Generator | None) -> Layout:
     """Build the configured layout: the custom map, or a random one drawn from ``rng``.
 

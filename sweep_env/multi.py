@@ -35,7 +35,7 @@ from pettingzoo import ParallelEnv
 from sweep_env import geometry, observations
 from sweep_env.config import SweepConfig, check_int
 from sweep_env.dynamics import SWEPT, Field
-from sweep_env.layout import Layout, LayoutError, make_layout
+from sweep_env.layout import Layout, LayoutError, make_layout, pinned_layout
 
 MAX_CYCLES = 100_000  # team steps, as SweepField-v0's time limit
 MAX_ROBOTS = 16
@@ -62,12 +62,10 @@ class SweepFieldParallelEnv(ParallelEnv):
         # Egocentric maps share the team's swept map: every robot's maps hear every sweep.
         self.egos = [observations.EgoMaps(cfg) for _ in range(self.n_robots)] if cfg.obs_mode == "egocentric" else []
         self.field.listeners.extend(self.egos)
-        self.layout: Layout | None = None
         self.np_random, _ = seeding.np_random(None)
-        if cfg.obstacle_grid is not None:
-            self._set_layout(make_layout(cfg, None))
-        elif cfg.layout_seed is not None:
-            self._set_layout(make_layout(cfg, np.random.default_rng(cfg.layout_seed)))
+        self.layout: Layout | None = pinned_layout(cfg)
+        if self.layout is not None:
+            self._set_layout(self.layout)
         self._screen: Any = None
         self.steps = 0
 
@@ -90,7 +88,7 @@ class SweepFieldParallelEnv(ParallelEnv):
         if seed is not None:
             self.np_random, _ = seeding.np_random(seed)
         cfg = self.config
-        if self.layout is None or (cfg.layout_seed is None and cfg.obstacle_grid is None):
+        if cfg.layout_seed is None and cfg.obstacle_grid is None:  # not pinned: a new layout every reset
             self._set_layout(make_layout(cfg, self.np_random))
         f = self.field
         for ego in self.egos:
@@ -121,14 +119,7 @@ class SweepFieldParallelEnv(ParallelEnv):
                 raise ValueError(
                     f"action of {a} must be 0 (forward), 1 (rotate left) or 2 (rotate right), got {action!r}"
                 )
-            gain_max = f.body.gain_max[f.heading[i]]
-            gain, collided = 0, False
-            if action == 0:
-                gain, collided = f.forward(i, self.np_random)
-            else:
-                f.rotate(i, 1 if action == 1 else -1)
-            reward = 2.0 * gain / gain_max - 1.0  # eq. (3), on the robot's own gain
-            results.append((gain, gain_max, collided, min(reward, 1.0)))  # > 1 only with motion_noise
+            results.append(f.act(i, action, self.np_random))  # eq. (3) on the robot's own gain
         self.steps += 1
         done = f.swept >= f.target
         cut = not done and self.steps >= self.max_cycles

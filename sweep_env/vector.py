@@ -27,7 +27,7 @@ from gymnasium.vector.utils import batch_space
 from sweep_env import observations
 from sweep_env.config import SweepConfig, check_int
 from sweep_env.dynamics import SWEPT, UNSWEPT, body_for
-from sweep_env.layout import Layout, goal_cells, make_layout
+from sweep_env.layout import Layout, goal_cells, make_layout, pinned_layout
 
 
 class SweepFieldVectorEnv(VectorEnv):
@@ -52,11 +52,7 @@ class SweepFieldVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
-        self.pinned: Layout | None = None
-        if cfg.obstacle_grid is not None:
-            self.pinned = make_layout(cfg, None)
-        elif cfg.layout_seed is not None:
-            self.pinned = make_layout(cfg, np.random.default_rng(cfg.layout_seed))
+        self.pinned: Layout | None = pinned_layout(cfg)
         self.layouts: list[Layout | None] = [self.pinned] * n
         self._allocated = False
         self._autoreset = np.zeros(n, dtype=bool)
