@@ -130,9 +130,9 @@ def run_trial(
     agent_kwargs = dict(agent_kwargs or {})
     if agent_kwargs and spec.kind not in ("lcrs", "sb3"):
         raise ValueError(f"{agent} takes no agent_kwargs, got {sorted(agent_kwargs)}")
-    if robots != 1:
-        return _run_team_trial(spec, trial, episodes, trial_env_kwargs(env_kwargs or {}, trial), agent_kwargs, robots)
     kwargs = trial_env_kwargs(env_kwargs or {}, trial)
+    if robots != 1:
+        return _run_team_trial(spec, trial, episodes, kwargs, agent_kwargs, robots)
     video_kwargs = {
         **kwargs,
         "render_mode": "rgb_array",
@@ -154,9 +154,7 @@ def run_trial(
     elif spec.kind in ("fixed", "planner"):
         env = gym.make(sweep_env.ENV_ID, **kwargs)
         if spec.kind == "planner":
-            cfg = env.unwrapped.config  # the robot's own hardware, not the layout
-            hardware = {k: getattr(cfg, k) for k in ("robot_radius", "step_length", "close_range", "far_range")}
-            policy = spec.target(seed=seed, **hardware)
+            policy = spec.target.for_config(env.unwrapped.config, seed=seed)
             env = PoseObservation(env)
             make_video_env = partial(_posed_env, video_kwargs)
         else:
@@ -227,9 +225,7 @@ def _run_team_trial(
     elif spec.kind in ("fixed", "planner"):
         env = sweep_env.parallel_env(robots, **env_kwargs)
         if spec.kind == "planner":
-            cfg = env.config
-            hardware = {k: getattr(cfg, k) for k in ("robot_radius", "step_length", "close_range", "far_range")}
-            policies = [spec.target(seed=robot_seed(seed, i), **hardware) for i in range(robots)]
+            policies = [spec.target.for_config(env.config, seed=robot_seed(seed, i)) for i in range(robots)]
             views = [with_pose] * robots
         else:
             policies = [spec.target(robot_seed(seed, i)) for i in range(robots)]

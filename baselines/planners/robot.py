@@ -87,6 +87,13 @@ class Planner:
         self.seed = seed
         self.rng = random.Random(seed)
 
+    @classmethod
+    def for_config(cls, cfg: Any, seed: int | None = None, **kwargs: Any) -> Planner:
+        """A planner with the robot's own hardware (radius, step, sensor ranges) from an env's ``SweepConfig``:
+        nothing of its layout."""
+        hardware = {k: getattr(cfg, k) for k in ("robot_radius", "step_length", "close_range", "far_range")}
+        return cls(seed=seed, **hardware, **kwargs)
+
     def _crescent(self, move: Cell) -> list[Cell]:
         a = set(disk_offsets(self.r))
         return [(x + move[0], y + move[1]) for x, y in a if (x + move[0], y + move[1]) not in a]
