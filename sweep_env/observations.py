@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -51,13 +52,16 @@ def observation_space(cfg: SweepConfig) -> spaces.Space:
     return spaces.Dict({"maps": maps, "features": features_space()})
 
 
-def features(distances: list[float], front_swept: float, heading: int, alpha: int, far_range: float) -> np.ndarray:
-    """The ``features`` vector (see the module docstring)."""
-    out = np.empty(7, dtype=np.float32)
-    out[:3] = np.clip(np.asarray(distances) / far_range, 0.0, 1.0)
-    out[3] = front_swept
-    out[4], out[5] = _SIN[heading], _COS[heading]
-    out[6] = alpha
+def features(distances: Any, front_swept: Any, heading: Any, alpha: Any, far_range: float) -> np.ndarray:
+    """The ``features`` vector (see the module docstring): (7,) for one robot, or (n, 7) from (n, 3) distances
+    and (n,) arrays of the rest (the vector env)."""
+    d = np.asarray(distances)
+    out = np.empty((*d.shape[:-1], 7), dtype=np.float32)
+    out[..., :3] = np.clip(d / far_range, 0.0, 1.0)
+    out[..., 3] = front_swept
+    out[..., 4] = _SIN[heading]
+    out[..., 5] = _COS[heading]
+    out[..., 6] = alpha
     return out
 
 

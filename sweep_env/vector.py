@@ -320,18 +320,13 @@ class SweepFieldVectorEnv(VectorEnv):
             info[key], info[f"_{key}"] = value, self._all
         if cfg.obs_mode == "discrete":
             return code, info
-        feats = np.empty((n, 7), dtype=np.float32)
-        feats[:, :3] = np.clip(d / cfg.far_range, 0.0, 1.0)
-        feats[:, 3] = fs
-        feats[:, 4] = observations._SIN[self.heading]
-        feats[:, 5] = observations._COS[self.heading]
-        feats[:, 6] = alpha
+        feats = observations.features(d, fs, self.heading, alpha, cfg.far_range)
         if cfg.obs_mode == "features":
             return feats, info
         maps = np.empty((n, *self.single_observation_space["maps"].shape), dtype=np.uint8)
         for i, ego in enumerate(self.egos):
             c, hd = int(self.cell[i]), int(self.heading[i])
-            ego.sense(c, hd, tuple(int(k) for k in self.sensor_row(i, hd, c)))
+            ego.sense(c, hd, tuple(int(k) for k in ks[i]))  # the noise-free steps read above
             maps[i] = ego.crops(c, hd)
         return {"maps": maps, "features": feats}, info
 
