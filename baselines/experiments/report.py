@@ -475,17 +475,17 @@ def experiment4(ctx: Context) -> list[str]:
             "each).",
             "",
             *sentences,
-            *_stage_time(ctx, "sensitivity", rows),
+            *_sensitivity_time(ctx, rows),
         ]
     md.append("")
     return md
 
 
-def _stage_time(ctx: Context, stage: str, rows: list[dict[str, Any]]) -> list[str]:
-    """The stage's wall time against its 30 min aim on a 2-core machine, with the most expensive reading.
+def _sensitivity_time(ctx: Context, rows: list[dict[str, Any]]) -> list[str]:
+    """The sensitivity stage's wall time against its 30 min aim on a 2-core machine, with the costliest reading.
 
     Over the aim, it also says what the first 3 trials alone (what would fit) conclude differently."""
-    calls = [t for t in ctx.timing if t.get("stage") == stage and t.get("new_runs")]
+    calls = [t for t in ctx.timing if t.get("stage") == "sensitivity" and t.get("new_runs")]
     if not calls or not rows:
         return []
     wall = sum(t["wall_seconds"] for t in calls)
