@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sweep_env import observations
+from sweep_env import observations, render
 from sweep_env.config import SweepConfig
 from sweep_env.dynamics import Field
 from sweep_env.layout import Layout, make_layout, pinned_layout
@@ -49,7 +49,7 @@ class SweepFieldEnv(gym.Env):
         self.layout: Layout | None = pinned_layout(cfg)
         if self.layout is not None:
             self._set_layout(self.layout)
-        self._screen: Any = None
+        self._screen = render.Screen(render_mode, cfg.render_fps)  # opens a window only when shown
         self._started = False
 
     # ------------------------------------------------------------------ API
@@ -90,17 +90,12 @@ class SweepFieldEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        from sweep_env import render
-
         if not self._started:
             raise RuntimeError("call reset() before render()")
-        if self._screen is None:
-            self._screen = render.Screen(self.render_mode, self.config.render_fps)
         return self._screen.present(render.draw_frame(self))
 
     def close(self) -> None:
-        if self._screen is not None:
-            self._screen.close()
+        self._screen.close()
 
     # ----------------------------------------------------------- properties
     @property

@@ -32,7 +32,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from sweep_env import geometry, observations
+from sweep_env import geometry, observations, render
 from sweep_env.config import SweepConfig, check_int
 from sweep_env.dynamics import SWEPT, Field
 from sweep_env.layout import Layout, LayoutError, make_layout, pinned_layout
@@ -66,7 +66,7 @@ class SweepFieldParallelEnv(ParallelEnv):
         self.layout: Layout | None = pinned_layout(cfg)
         if self.layout is not None:
             self._set_layout(self.layout)
-        self._screen: Any = None
+        self._screen = render.Screen(render_mode, cfg.render_fps)  # opens a window only when shown
         self.steps = 0
 
     @functools.cache  # noqa: B019 - one space object per agent, as PettingZoo's test requires
@@ -148,15 +148,10 @@ class SweepFieldParallelEnv(ParallelEnv):
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
             return None
-        from sweep_env import render
-
-        if self._screen is None:
-            self._screen = render.Screen(self.render_mode, self.config.render_fps)
         return self._screen.present(render.draw_field(self.field, self.config, render.ROBOT_COLORS))
 
     def close(self) -> None:
-        if self._screen is not None:
-            self._screen.close()
+        self._screen.close()
 
     @property
     def coverage(self) -> float:
