@@ -10,16 +10,24 @@ A robot's centre sits on a cell centre; a noise-free forward move shifts it
 by one integer cell vector per heading (:func:`~sweep_env.geometry.lattice_moves`).
 Under ``motion_noise`` the centre is continuous and its cell is the one it
 lies in. Other robots are obstacles: to moves and to the sensors.
+
+A forward move is blocked when the body would touch an obstacle or another
+robot anywhere along it (docs/paper-notes.md, "the move rule"): noise-free,
+at every lattice cell step of the move, which is what the band sensor
+measures, so a move is blocked exactly when the front distance is shorter
+than the move; under ``motion_noise``, at every cell the centre's segment
+crosses (:func:`segment_cells`).
 """
 
 from __future__ import annotations
 
 import math
 from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 
-from sweep_env import geometry
+from sweep_env import geometry, sensors
 from sweep_env.config import SweepConfig
 from sweep_env.layout import Layout, goal_cells
 
@@ -38,10 +46,79 @@ def _relative(flat: np.ndarray) -> tuple[np.ndarray, int]:
     return flat - lo, lo
 
 
+def fresh_state(lay: Layout) -> np.ndarray:
+    """The flat swept map of a fresh episode on ``lay``: working cells unswept, the rest not working (int8)."""
+    return np.where(lay.working, UNSWEPT, NOT_WORKING).astype(np.int8).ravel()
+
+
+def lower_bound_steps(target: int, swept: int, max_gain: int, n_robots: int = 1) -> int:
+    """Steps (team steps for several robots) that the coverage goal needs with zero overlap: what the goal
+    lacks after the start footprints, at Delta S_max per robot and step."""
+    return math.ceil((target - swept) / (max_gain * n_robots))
+
+
+def noisy_destination(
+    x: float, y: float, h: int, body: Body, motion_noise: tuple[float, float], rng: np.random.Generator
+) -> tuple[float, float]:
+    """Where a forward move under ``motion_noise`` would take a centre at (x, y) facing ``h``.
+
+    The step length gets Gaussian noise of std ``motion_noise[0]`` px and the direction of std
+    ``motion_noise[1]`` degrees, drawn in that order from ``rng``, each only when its std is not 0.
+    """
+    len_std, ang_std = motion_noise
+    length = body.move_length[h] + (rng.normal(0.0, len_std) if len_std else 0.0)
+    angle = math.radians(45.0 * h + (rng.normal(0.0, ang_std) if ang_std else 0.0))
+    return x + length * math.cos(angle), y - length * math.sin(angle)
+
+
+def segment_cells(x0: float, y0: float, x1: float, y1: float) -> list[tuple[int, int]]:
+    """The cells (col, row) that the segment from (x0, y0) to (x1, y1) passes through, in order.
+
+    A grid traversal: from the start cell, step into the next cell whose edge the segment crosses first.
+    Where it passes exactly through a cell corner, both cells beside the corner count as crossed.
+    """
+    cx, cy, ex, ey = math.floor(x0), math.floor(y0), math.floor(x1), math.floor(y1)
+    cells = [(cx, cy)]
+    dx, dy = x1 - x0, y1 - y0
+    sx, sy = (1 if dx > 0 else -1), (1 if dy > 0 else -1)
+    inf = math.inf
+    tdx, tdy = (abs(1.0 / dx) if dx else inf), (abs(1.0 / dy) if dy else inf)
+    tx = ((cx + 1 - x0) if dx > 0 else (x0 - cx)) * tdx if dx else inf  # t of the next vertical edge
+    ty = ((cy + 1 - y0) if dy > 0 else (y0 - cy)) * tdy if dy else inf
+    for _ in range(abs(ex - cx) + abs(ey - cy)):
+        if (cx, cy) == (ex, ey):
+            break
+        if tx < ty:
+            cx, tx = cx + sx, tx + tdx
+        elif ty < tx:
+            cy, ty = cy + sy, ty + tdy
+        else:  # through a corner: the cell beside it on the x side is touched too
+            cells.append((cx + sx, cy))
+            cx, cy, tx, ty = cx + sx, cy + sy, tx + tdx, ty + tdy
+        cells.append((cx, cy))
+    return cells
+
+
+class Reading(NamedTuple):
+    """One robot's sensing at one step: what every observation mode is built from."""
+
+    code: int
+    """The 54-state code (alpha as observed)."""
+    distances: list[float]
+    """Front, left, right sensor distances in px, with ``sensor_noise``."""
+    front_swept: float
+    """The true S'_t of eq. (2)."""
+    misread: bool
+    """Whether the swept flag was misread this step (``swept_flip_prob``)."""
+    steps: tuple[int, int, int]
+    """The noise-free lattice cell steps behind the distances."""
+
+
 class Body:
     """A robot's geometry on a field of row length ``stride``, as flat index offsets.
 
-    * ``moves[h]``, ``move_flat[h]``, ``move_length[h]``: the noise-free forward move;
+    * ``moves[h]``, ``move_flat[h]``, ``move_length[h]``: the noise-free forward move, ``move_cells[h]``
+      lattice cell steps long (``step_length`` on the axes, the diagonal shift on the diagonals);
     * ``gain_max[h]``: Delta S_max of eq. (3) for that move, the cells it adds to the
       footprint on fresh ground (190 on the axes, 193 on the diagonals for r = 10, step 10);
     * ``front[h]``: the front field of S'_t relative to the current cell, and for the
@@ -56,11 +133,11 @@ class Body:
         self.moves = geometry.lattice_moves(cfg.step_length)
         self.move_flat = tuple(dy * stride + dx for dx, dy in self.moves)
         self.move_length = tuple(math.hypot(dx, dy) for dx, dy in self.moves)
+        self.move_cells = tuple(max(abs(dx), abs(dy)) for dx, dy in self.moves)
         self.footprint = _relative(geometry.flat_offsets(geometry.disk_offsets(r), stride))
         self.gain_max = tuple(len(geometry.crescent_offsets(r, m)) for m in self.moves)
         self.scale = tuple(geometry.step_scale(h) for h in range(8))
         self.sensor_offset = float(r) if cfg.sensor_model == "ray" else 0.0  # ray: from the centre to the edge
-        self.front_field = cfg.front_field
         self.strip_depth = tuple(int(cfg.far_range // s) for s in self.scale)
         front, upto = [], []
         for h, (m, mf) in enumerate(zip(self.moves, self.move_flat, strict=True)):
@@ -75,9 +152,12 @@ class Body:
             front.append(_relative(offs))
         self.front = tuple(front)
         self.strip_upto = tuple(upto)
-        # Other robots, seen by the sensors out to the far range and one step beyond.
-        self.sight = tuple(math.ceil(cfg.far_range / s) + 1 for s in self.scale)
-        self._robot_steps: tuple[np.ndarray, ...] | None = None
+        # Other robots, seen by the sensors out to the far range and one step beyond, and by a move along it.
+        self.sight = tuple(
+            max(math.ceil(cfg.far_range / s) + 1, m + 1) for s, m in zip(self.scale, self.move_cells, strict=True)
+        )
+        self.sensor_kind = cfg.sensor_model
+        self._robot_steps: dict[str, tuple[np.ndarray, ...]] = {}
         self._bands: dict[int, tuple[np.ndarray, list[int]]] = {}
 
     def band(self, h: int) -> tuple[np.ndarray, list[int]]:
@@ -96,23 +176,25 @@ class Body:
         """The largest Delta S_max over the headings (the zero-overlap lower bound's divisor)."""
         return max(self.gain_max)
 
-    def robot_steps(self) -> tuple[np.ndarray, ...]:
-        """Per heading, ``t[dy + R, dx + R]``: cell steps until the footprint touches a robot (dx, dy) away; 0: not
-        within sight. Built on first use (only fields with several robots need it)."""
-        if self._robot_steps is None:
+    def robot_steps(self, kind: str) -> tuple[np.ndarray, ...]:
+        """Per heading, ``t[dy + R, dx + R]``: cell steps along it until another robot (dx, dy) away is met; 0: not
+        within sight. ``kind`` "band": until the footprints touch (moves, band sensor); "ray": until the centre
+        line enters the other's footprint (ray sensor). Built on first use (only fields with several robots)."""
+        if kind not in self._robot_steps:
             r = self.radius
-            overlap = geometry.overlap_table(r)
+            # Offsets from the k-th cell at which the other robot's centre counts as met.
+            shape = geometry.overlap_table(r) if kind == "band" else geometry.disk_mask(r)
+            w = shape.shape[0] // 2
             tables = []
             for h, (dx, dy) in enumerate(geometry.HEADING_DIRS):
-                big = self.sight[h] + 2 * r
+                big = self.sight[h] + w
                 t = np.zeros((2 * big + 1, 2 * big + 1), dtype=np.int16)
                 for k in range(self.sight[h], 0, -1):  # nearest k written last
-                    # robot at delta; after k steps the offset is delta - k * d, overlapping if within `overlap`
                     cy, cx = big + k * dy, big + k * dx
-                    t[cy - 2 * r : cy + 2 * r + 1, cx - 2 * r : cx + 2 * r + 1][overlap] = k
+                    t[cy - w : cy + w + 1, cx - w : cx + w + 1][shape] = k
                 tables.append(t)
-            self._robot_steps = tuple(tables)
-        return self._robot_steps
+            self._robot_steps[kind] = tuple(tables)
+        return self._robot_steps[kind]
 
 
 @cache
@@ -155,7 +237,7 @@ class Field:
     def _derive(self) -> None:
         """What follows from the layout and the configuration (rebuilt, not pickled)."""
         lay = self.layout
-        self.template = np.where(lay.working, UNSWEPT, NOT_WORKING).astype(np.int8).ravel()
+        self.template = fresh_state(lay)
         self.body = body_for(self.config, lay.stride)
         self.ncells = self.template.shape[0]
         self.reach = lay.reach.ravel()
@@ -239,25 +321,38 @@ class Field:
                     return False
         return True
 
+    def blocked(self, i: int) -> bool:
+        """Whether robot ``i``'s noise-free forward move is blocked: its body would touch an obstacle or another
+        robot at one of the move's lattice cell steps (the band sensor's reading is at most the move)."""
+        body, h, cell = self.body, self.heading[i], self.cell[i]
+        m = body.move_cells[h]
+        if self.band.item(h * self.ncells + cell) <= m or not self.reach[cell + body.move_flat[h]]:
+            return True
+        return self.n > 1 and self._robot_step(i, h, "band") <= m
+
     def forward(self, i: int, rng: np.random.Generator) -> tuple[int, bool]:
         """A forward move of robot ``i``: returns (cells newly swept, blocked). A blocked robot stays put."""
         cfg, body, lay = self.config, self.body, self.layout
         h = self.heading[i]
         if cfg.noisy_motion:
-            len_std, ang_std = cfg.motion_noise
-            length = body.move_length[h] + (rng.normal(0.0, len_std) if len_std else 0.0)
-            angle = math.radians(45.0 * h + (rng.normal(0.0, ang_std) if ang_std else 0.0))
-            nx, ny = self.x[i] + length * math.cos(angle), self.y[i] - length * math.sin(angle)
-            col, row = math.floor(nx) + lay.pad, math.floor(ny) + lay.pad
-            if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
-                return 0, True
-            cell = row * lay.stride + col
+            x, y = self.x[i], self.y[i]
+            nx, ny = noisy_destination(x, y, h, body, cfg.motion_noise, rng)
+            cell = 0
+            for col, row in segment_cells(x, y, nx, ny)[1:]:  # every cell the centre crosses must be free
+                col, row = col + lay.pad, row + lay.pad
+                if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
+                    return 0, True
+                cell = row * lay.stride + col
+                if not self.free(i, cell):
+                    return 0, True
+            if not cell:  # the centre stayed in its cell
+                cell = self.cell[i]
         else:
+            if self.blocked(i):
+                return 0, True
             dx, dy = body.moves[h]
             nx, ny = self.x[i] + dx, self.y[i] + dy
             cell = self.cell[i] + body.move_flat[h]
-        if not self.free(i, cell):
-            return 0, True
         self.x[i], self.y[i], self.cell[i] = nx, ny, cell
         return self.sweep(cell, i), False
 
@@ -283,16 +378,17 @@ class Field:
     # ------------------------------------------------------------ sensing
     def sensor_steps(self, i: int) -> tuple[int, int, int]:
         """Lattice cell steps the front, left and right sensors of robot ``i`` read (other robots included)."""
-        h, cell, n = self.heading[i], self.cell[i], self.ncells
-        dirs = (h, (h + 2) % 8, (h - 2) % 8)  # front, left (+90), right (-90)
+        cell, n = self.cell[i], self.ncells
+        dirs = sensors.directions(self.heading[i])
         ks = [self.sensor.item(d * n + cell) for d in dirs]
         if self.n > 1:
-            ks = [min(k, self._robot_step(i, d)) for k, d in zip(ks, dirs, strict=True)]
+            kind = self.body.sensor_kind
+            ks = [min(k, self._robot_step(i, d, kind)) for k, d in zip(ks, dirs, strict=True)]
         return ks[0], ks[1], ks[2]
 
-    def _robot_step(self, i: int, h: int) -> int:
-        """Cell steps along ``h`` until robot ``i``'s footprint would touch another robot (a large number if none)."""
-        table = self.body.robot_steps()[h]
+    def _robot_step(self, i: int, h: int, kind: str) -> int:
+        """Cell steps along ``h`` until robot ``i`` meets another robot (:meth:`Body.robot_steps`; large if none)."""
+        table = self.body.robot_steps(kind)[h]
         big = table.shape[0] // 2
         stride = self.body.stride
         row, col = divmod(self.cell[i], stride)
@@ -308,12 +404,8 @@ class Field:
         return best
 
     def distance(self, k: int, h: int) -> float:
-        """Sensor distance in px of a reading of ``k`` cell steps along heading ``h``.
-
-        Band: the footprint meets the k-th cell's edge after k - 1/2 cell steps
-        (axis: 1 px, diagonal: sqrt 2 px each). Ray: the same on the centre line, less the radius.
-        """
-        return (k - 0.5) * self.body.scale[h] - self.body.sensor_offset
+        """Sensor distance in px of a reading of ``k`` cell steps along heading ``h`` (:func:`sensors.distance`)."""
+        return sensors.distance(k, self.body.scale[h], self.body.sensor_offset)
 
     def front_swept(self, i: int) -> float:
         """S'_t of eq. (2): the swept fraction of the working cells in the front field of robot ``i``.
@@ -322,13 +414,13 @@ class Field:
         count); a blocked move sweeps nothing, so its front field counts as swept: 1.
         """
         body, h, cell = self.body, self.heading[i], self.cell[i]
-        if not self.free(i, cell + body.move_flat[h]):
+        if self.blocked(i):
             return 1.0
         offsets, lo = body.front[h]
         if body.strip_upto:  # the strip ends where the body would meet an obstacle or a robot
             reach = self.band.item(h * self.ncells + cell)
             if self.n > 1:
-                reach = min(reach, self._robot_step(i, h))
+                reach = min(reach, self._robot_step(i, h, "band"))
             # Absolute indices: the whole strip can reach past the padding, its kept part does not.
             v = self.state.take(offsets[: body.strip_upto[h][min(body.strip_depth[h], reach - 1)]] + (cell + lo))
         else:
@@ -338,30 +430,29 @@ class Field:
             return 1.0
         return (sweepable - _count_nonzero(v == UNSWEPT)) / sweepable
 
-    def observe(self, i: int, rng: np.random.Generator) -> tuple[int, list[float], float]:
-        """Robot ``i``'s observation (the 54-state code), its three sensor distances (px) and S'_t.
+    def observe(self, i: int, rng: np.random.Generator) -> Reading:
+        """Robot ``i``'s sensing this step (:class:`Reading`): the 54-state code, the three distances, S'_t.
 
         The readings bucket the distances (with ``sensor_noise`` added); alpha is eq. (2), misread with
         probability ``swept_flip_prob``. Noise is drawn from ``rng`` only when it is on.
         """
-        cfg = self.config
-        h = self.heading[i]
-        kf, kl, kr = self.sensor_steps(i)
-        d = [self.distance(kf, h), self.distance(kl, (h + 2) % 8), self.distance(kr, (h - 2) % 8)]
+        cfg, body = self.config, self.body
+        steps = self.sensor_steps(i)
+        dirs = sensors.directions(self.heading[i])
+        d = [sensors.distance(k, body.scale[h], body.sensor_offset) for k, h in zip(steps, dirs, strict=True)]
         if cfg.sensor_noise:
             noise = rng.normal(0.0, cfg.sensor_noise, size=3)
             d = [d[k] + float(noise[k]) for k in range(3)]
         cr, fr = cfg.close_range, cfg.far_range
-        rd = [2 if x < cr else 1 if x < fr else 0 for x in d]  # close, far, none
+        rf, rl, rr = (sensors.reading(x, cr, fr) for x in d)
         fs = self.front_swept(i)
         alpha = 1 if fs >= cfg.theta else 0  # eq. (2)
-        if cfg.swept_flip_prob and rng.random() < cfg.swept_flip_prob:
+        misread = bool(cfg.swept_flip_prob) and rng.random() < cfg.swept_flip_prob
+        if misread:
             alpha = 1 - alpha
-        return ((rd[0] * 3 + rd[1]) * 3 + rd[2]) * 2 + alpha, d, fs
+        return Reading(sensors.state_code(rf, rl, rr, alpha), d, fs, misread, steps)
 
-    def info(
-        self, i: int, gain: int, gain_max: int, collided: bool, distances: list[float], front_swept: float, lower: int
-    ) -> dict:
+    def info(self, i: int, gain: int, gain_max: int, collided: bool, reading: Reading, lower: int) -> dict:
         """Robot ``i``'s ``info``: plain numbers and arrays (so vector envs stack them); eq. (3) can be rebuilt
         from it as ``2 * gain_cells / gain_max - 1``."""
         area = self.working_area
@@ -370,10 +461,10 @@ class Field:
             "coverage_gain": gain / area,
             "gain_cells": gain,
             "gain_max": gain_max,
-            "front_swept": float(front_swept),
+            "front_swept": float(reading.front_swept),
             "position": np.array((self.x[i], self.y[i])),
             "heading": self.heading[i],
-            "distances": np.array(distances),
+            "distances": np.array(reading.distances),
             "collided": collided,
             "lower_bound_steps": lower,
         }

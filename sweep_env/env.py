@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -11,7 +10,7 @@ from gymnasium import spaces
 
 from sweep_env import observations, render
 from sweep_env.config import SweepConfig
-from sweep_env.dynamics import Field
+from sweep_env.dynamics import Field, lower_bound_steps
 from sweep_env.layout import Layout, make_layout, pinned_layout
 
 FORWARD, ROTATE_LEFT, ROTATE_RIGHT = 0, 1, 2
@@ -63,10 +62,9 @@ class SweepFieldEnv(gym.Env):
         f = self.field
         row, col = self.layout.start
         if self.ego is not None:
-            self.ego.reset(self.layout, f.state, f.body)
+            self.ego.reset(self.layout, f.body)
         f.reset([(row, col, cfg.start_heading)])
-        # Forward moves needed with zero overlap: what the goal lacks after the start footprint.
-        self.lower_bound_steps = math.ceil((f.target - f.swept) / f.body.max_gain)
+        self.lower_bound_steps = lower_bound_steps(f.target, f.swept, f.body.max_gain)
         self._started = True
         obs, info = self._observe(0, f.body.gain_max[cfg.start_heading], False)
         if self.render_mode == "human":
@@ -135,6 +133,6 @@ class SweepFieldEnv(gym.Env):
 
     def _observe(self, gain: int, gain_max: int, collided: bool) -> tuple[Any, dict[str, Any]]:
         f = self.field
-        code, d, fs = f.observe(0, self.np_random)
-        obs = observations.encode(self.config, f, 0, code, d, fs, self.ego)
-        return obs, f.info(0, gain, gain_max, collided, d, fs, self.lower_bound_steps)
+        reading = f.observe(0, self.np_random)
+        obs = observations.encode(self.config, f, 0, reading, self.ego)
+        return obs, f.info(0, gain, gain_max, collided, reading, self.lower_bound_steps)

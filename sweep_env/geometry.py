@@ -109,6 +109,16 @@ def strip_offsets(radius: int, heading: int, depth: int) -> tuple[list[tuple[int
 
 
 @cache
+def disk_mask(radius: int) -> np.ndarray:
+    """``m[dy + r, dx + r]``: whether cell offset (dx, dy) is in the footprint (:func:`disk_offsets`; read-only)."""
+    m = np.zeros((2 * radius + 1, 2 * radius + 1), dtype=bool)
+    for dx, dy in disk_offsets(radius):
+        m[dy + radius, dx + radius] = True
+    m.flags.writeable = False
+    return m
+
+
+@cache
 def overlap_table(radius: int) -> np.ndarray:
     """``t[dy + 2r, dx + 2r]``: whether footprints whose centres are (dx, dy) cells apart share a cell (read-only)."""
     n = 4 * radius + 1

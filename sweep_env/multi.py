@@ -34,7 +34,7 @@ from pettingzoo import ParallelEnv
 
 from sweep_env import geometry, observations, render
 from sweep_env.config import SweepConfig, check_int
-from sweep_env.dynamics import SWEPT, Field
+from sweep_env.dynamics import SWEPT, Field, lower_bound_steps
 from sweep_env.layout import Layout, LayoutError, make_layout, pinned_layout
 
 MAX_CYCLES = 100_000  # team steps, as SweepField-v0's time limit
@@ -92,12 +92,11 @@ class SweepFieldParallelEnv(ParallelEnv):
             self._set_layout(make_layout(cfg, self.np_random))
         f = self.field
         for ego in self.egos:
-            ego.reset(self.layout, f.state, f.body)
+            ego.reset(self.layout, f.body)
         f.reset(self._start_poses())
         self.steps = 0
         self.agents = list(self.possible_agents)
-        # Team steps with zero overlap: every robot adds Delta S_max at every step.
-        self.lower_bound_steps = math.ceil((f.target - f.swept) / (f.body.max_gain * self.n_robots))
+        self.lower_bound_steps = lower_bound_steps(f.target, f.swept, f.body.max_gain, self.n_robots)
         obs, infos = {}, {}
         for i, a in enumerate(self.agents):
             obs[a], infos[a] = self._observe(i, 0, f.body.gain_max[f.heading[i]], False)
@@ -203,9 +202,9 @@ class SweepFieldParallelEnv(ParallelEnv):
 
     def _observe(self, i: int, gain: int, gain_max: int, collided: bool) -> tuple[Any, dict[str, Any]]:
         f = self.field
-        code, d, fs = f.observe(i, self.np_random)
-        obs = observations.encode(self.config, f, i, code, d, fs, self.egos[i] if self.egos else None)
-        info = f.info(i, gain, gain_max, collided, d, fs, self.lower_bound_steps)
+        reading = f.observe(i, self.np_random)
+        obs = observations.encode(self.config, f, i, reading, self.egos[i] if self.egos else None)
+        info = f.info(i, gain, gain_max, collided, reading, self.lower_bound_steps)
         info["robot_overlap"] = self.robot_overlap
         return (np.int64(obs) if self.config.obs_mode == "discrete" else obs), info
 

@@ -2,15 +2,21 @@
 
 * ``"discrete"`` (default): the paper's ``Discrete(54)`` state (:func:`sweep_env.encode_obs`).
 * ``"features"``: ``Box(7,)`` float32: the front, left and right distances divided by ``far_range`` and
-  clipped to [0, 1], S'_t, sin and cos of the heading, and alpha (as observed, with ``swept_flip_prob``).
-  It assumes what the paper's robot knows, with the distances unbucketed.
+  clipped to [0, 1], S'_t, sin and cos of the heading, and alpha. It assumes what the paper's robot knows,
+  with the distances unbucketed.
 * ``"egocentric"``: ``Dict(maps=Box(0, 255, (9, 36, 36), uint8), features=...)``. The maps are crops of
   36 x 36 cells around the robot, at 1, 4 and 16 px per cell, turned so that the robot faces up (row 0 is
   ahead), each with three channels: the swept share, the share of obstacles the robot has sensed, and the
   share it knows nothing of (0 to 255). They assume the robot knows where it has been (its swept map) and
-  what its sensors have shown: free cells along each sensor's band up to the obstacle or the far range, and
-  the obstacle cells the band runs into (from noise-free readings). Beyond the field's padding a cell reads
-  as obstacle.
+  what its sensors have shown: free cells along each sensor's band up to the reading, and the obstacle cells
+  the band runs into there. Beyond the field's padding a cell reads as obstacle.
+
+Noise acts in every mode (docs/observations.md): ``sensor_noise`` is in the distances, so in the buckets, the
+features and the maps (built from the noisy readings: a short one leaves cells unknown, a long one marks
+cells beyond the obstacle free; only a cell that is an obstacle is ever marked as one). On a step whose swept
+flag is misread (``swept_flip_prob``), alpha is flipped, the features show 1 - S'_t, and the maps' swept
+channel is inverted over the field in front (the footprint after a forward move). ``motion_noise`` moves the
+robot; every mode observes from its true pose.
 """
 
 from __future__ import annotations
@@ -52,13 +58,14 @@ def observation_space(cfg: SweepConfig) -> spaces.Space:
     return spaces.Dict({"maps": maps, "features": features_space()})
 
 
-def features(distances: Any, front_swept: Any, heading: Any, alpha: Any, far_range: float) -> np.ndarray:
+def features(distances: Any, front_swept: Any, misread: Any, heading: Any, alpha: Any, far_range: float) -> np.ndarray:
     """The ``features`` vector (see the module docstring): (7,) for one robot, or (n, 7) from (n, 3) distances
-    and (n,) arrays of the rest (the vector env)."""
+    and (n,) arrays of the rest (the vector env). ``front_swept`` is the true S'_t; where ``misread`` it shows
+    1 - S'_t, as alpha (given as observed) is flipped there."""
     d = np.asarray(distances)
     out = np.empty((*d.shape[:-1], 7), dtype=np.float32)
     out[..., :3] = np.clip(d / far_range, 0.0, 1.0)
-    out[..., 3] = front_swept
+    out[..., 3] = np.where(misread, 1.0 - np.asarray(front_swept), front_swept)
     out[..., 4] = _SIN[heading]
     out[..., 5] = _COS[heading]
     out[..., 6] = alpha
@@ -83,25 +90,52 @@ _OFFSETS = {(s, h): _crop_offsets(s, h) for s in EGO_SCALES for h in range(8)}
 class EgoMaps:
     """The egocentric maps of one robot: what it has sensed, counted per block of each scale, and its crops.
 
-    ``known`` holds per padded cell UNKNOWN, FREE or OBSTACLE; swept cells come from the field's state.
-    Block counts of swept, free and obstacle cells per scale (> 1) are kept up to date, so a crop reads
-    one value per cell at any scale.
+    ``known`` holds per padded cell UNKNOWN, FREE or OBSTACLE; swept cells come from the field's state, which
+    the owner passes in. Block counts of swept, free and obstacle cells per scale (> 1) are kept up to date,
+    so a crop reads one value per cell at any scale. Pickled as ``known`` in two bit planes; the counts are
+    rebuilt from it and the swept map at the next crop.
     """
 
     def __init__(self, cfg: SweepConfig) -> None:
         self.cfg = cfg
+        self.counts: dict[int, dict[str, np.ndarray]] | None = None
 
-    def reset(self, layout, state: np.ndarray, body) -> None:
-        """Forget everything for a new episode on ``layout``, whose swept map is ``state`` (flat, read here)."""
+    def reset(self, layout, body) -> None:
+        """Forget everything for a new episode on ``layout``."""
         lay = self.layout = layout
-        self.state, self.body = state, body
+        self.body = body
         self.known = np.zeros(lay.shape[0] * lay.shape[1], dtype=np.int8)
         self.counts = {}
         for s in EGO_SCALES[1:]:
             shape = (-(-lay.shape[0] // s), -(-lay.shape[1] // s))
             self.counts[s] = {c: np.zeros(shape, dtype=np.int32) for c in EGO_CHANNELS[:2] + ("free",)}
 
+    def __getstate__(self) -> dict:
+        state = {k: v for k, v in self.__dict__.items() if k not in ("known", "counts")}
+        if "known" in self.__dict__:
+            state["known_bits"] = (np.packbits(self.known == FREE), np.packbits(self.known == OBSTACLE))
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        bits = state.pop("known_bits", None)
+        self.__dict__.update(state)
+        self.counts = None  # rebuilt at the next crop, from `known` and the swept map
+        if bits is not None:
+            n = self.layout.shape[0] * self.layout.shape[1]
+            free, obstacle = (np.unpackbits(b, count=n).astype(bool) for b in bits)
+            self.known = np.where(obstacle, OBSTACLE, np.where(free, FREE, UNKNOWN)).astype(np.int8)
+
+    def _rebuild_counts(self, state: np.ndarray) -> None:
+        known = self.known
+        self.reset(self.layout, self.body)  # zero counts (and a blank map, replaced by the sensed one)
+        self.known = known
+        cells = np.arange(len(state))
+        for channel, mask in (("swept", state == 2), ("free", known == FREE), ("obstacle", known == OBSTACLE)):
+            self._count(cells[mask], channel)
+
     def _count(self, cells: np.ndarray, channel: str) -> None:
+        if self.counts is None:  # unpickled: the counts are rebuilt whole at the next crop
+            return
         rows, cols = np.divmod(cells, self.layout.stride)
         for s, c in self.counts.items():
             np.add.at(c[channel], (rows // s, cols // s), 1)
@@ -117,31 +151,62 @@ class EgoMaps:
         self._count(cells, "swept")
         self._mark(cells, FREE)
 
+    def observe(
+        self, state: np.ndarray, cell: int, heading: int, steps: tuple[int, int, int], distances: Any, misread: bool
+    ) -> np.ndarray:
+        """Sense at ``cell`` facing ``heading`` and return the maps (module docstring: how noise enters).
+
+        ``state`` is the field's flat swept map, ``steps`` the noise-free readings in cell steps, ``distances``
+        the observed ones in px.
+        """
+        if self.cfg.sensor_noise:  # the map is built from what the sensors reported
+            body = self.body
+            steps = tuple(
+                sensors.steps_of(float(x), body.scale[d], body.sensor_offset)
+                for x, d in zip(distances, sensors.directions(heading), strict=True)
+            )
+        self.sense(cell, heading, steps)
+        return self.crops(state, cell, heading, misread)
+
     def sense(self, cell: int, heading: int, steps: tuple[int, int, int]) -> None:
-        """What the three sensors at ``cell`` show: free cells along each band, the obstacle cells it meets."""
+        """What the three sensors at ``cell`` show: free cells along each band up to its reading (``steps``),
+        and the obstacle cells it meets there; a reading that would leave the array is cut at its edge."""
         lay, body, cfg = self.layout, self.body, self.cfg
-        for d, k in zip((heading, (heading + 2) % 8, (heading - 2) % 8), steps, strict=True):
+        blocked = lay.blocked.ravel()
+        row, col = divmod(cell, lay.stride)
+        margin = body.radius if cfg.sensor_model == "band" else 0
+        for d, k in zip(sensors.directions(heading), steps, strict=True):
             depth = body.strip_depth[d]
             dx, dy = geometry.HEADING_DIRS[d]
             step = dy * lay.stride + dx
+            inside = min(_room(col, dx, lay.shape[1], margin), _room(row, dy, lay.shape[0], margin))
+            free_to = min(k - 1, depth, inside)
+            seen = k <= min(depth + 1, inside)  # the reading ends at an obstacle within the far range
             if cfg.sensor_model == "band":
                 offsets, upto = body.band(d)
-                self._mark(cell + offsets[: upto[min(k - 1, depth)]], FREE)
-                if k <= depth + 1:  # the band runs into an obstacle within the far range
+                self._mark(cell + offsets[: upto[free_to]], FREE)
+                if seen:
                     touched = cell + k * step + body.footprint[0] + body.footprint[1]
-                    self._mark(touched[lay.blocked.ravel()[touched]], OBSTACLE)
+                    self._mark(touched[blocked[touched]], OBSTACLE)
             else:
-                self._mark(cell + step * np.arange(1, min(k, depth + 1)), FREE)
-                if k <= depth + 1:
+                self._mark(cell + step * np.arange(1, free_to + 1), FREE)
+                if seen and blocked[cell + k * step]:  # another robot's body is no obstacle of the field
                     self._mark(np.array([cell + k * step]), OBSTACLE)
 
-    def crops(self, cell: int, heading: int) -> np.ndarray:
-        """The (9, 36, 36) uint8 maps around a robot at ``cell`` facing ``heading``."""
+    def crops(self, state: np.ndarray, cell: int, heading: int, misread: bool = False) -> np.ndarray:
+        """The (9, 36, 36) uint8 maps around a robot at ``cell`` facing ``heading``; ``misread``: the swept
+        channel inverted over the field in front (the working cells of the footprint after a forward move)."""
         lay, k = self.layout, EGO_SIZE
         h, w = lay.shape
         row, col = divmod(cell, lay.stride)
         out = np.empty((3 * len(EGO_SCALES), k * k), dtype=np.uint8)
-        state = self.state
+        if self.counts is None:
+            self._rebuild_counts(state)
+        if misread:
+            front = cell + self.body.move_flat[heading] + self.body.footprint[0] + self.body.footprint[1]
+            front = front[state[front] != 0]
+            frows, fcols = np.divmod(front, lay.stride)
+            fsign = np.where(state[front] == 2, -1, 1)  # a swept cell now reads unswept, and the other way
         for i, s in enumerate(EGO_SCALES):
             dy, dx = _OFFSETS[(s, heading)]
             y, x = row + dy, col + dx
@@ -150,6 +215,8 @@ class EgoMaps:
                 flat = np.where(inside, y * lay.stride + x, 0)
                 known = self.known[flat]
                 swept = state[flat] == 2
+                if misread:
+                    swept ^= np.isin(flat, front)
                 obstacle, unknown = known == OBSTACLE, known == UNKNOWN
                 scale = 255
             else:
@@ -157,7 +224,11 @@ class EgoMaps:
                 by, bx = y // s, x // s
                 inside = (by >= 0) & (by < c["swept"].shape[0]) & (bx >= 0) & (bx < c["swept"].shape[1])
                 by, bx = np.where(inside, by, 0), np.where(inside, bx, 0)
-                swept, obstacle = c["swept"][by, bx], c["obstacle"][by, bx]
+                counts = c["swept"]
+                if misread:
+                    counts = counts.copy()
+                    np.add.at(counts, (frows // s, fcols // s), fsign)
+                swept, obstacle = counts[by, bx], c["obstacle"][by, bx]
                 unknown = s * s - c["free"][by, bx] - obstacle
                 scale = 255 / (s * s)
             out[3 * i] = np.where(inside, swept * scale, 0)
@@ -166,12 +237,20 @@ class EgoMaps:
         return out.reshape(3 * len(EGO_SCALES), k, k)
 
 
-def encode(cfg: SweepConfig, field, i: int, code: int, distances: list[float], front_swept: float, ego) -> object:
-    """Robot ``i``'s observation in ``cfg.obs_mode``, from the discrete ``code`` and the readings behind it."""
+def _room(pos: int, step: int, size: int, margin: int) -> int:
+    """Whole steps of ``step`` (-1, 0, 1) from ``pos`` that keep a body of ``margin`` inside [0, size)."""
+    if step > 0:
+        return size - 1 - margin - pos
+    return pos - margin if step < 0 else 1 << 30
+
+
+def encode(cfg: SweepConfig, field, i: int, reading, ego) -> object:
+    """Robot ``i``'s observation in ``cfg.obs_mode`` from its :class:`~sweep_env.dynamics.Reading`."""
     if cfg.obs_mode == "discrete":
-        return code
-    feats = features(distances, front_swept, field.heading[i], code % 2, cfg.far_range)
+        return reading.code
+    h = field.heading[i]
+    feats = features(reading.distances, reading.front_swept, reading.misread, h, reading.code % 2, cfg.far_range)
     if cfg.obs_mode == "features":
         return feats
-    ego.sense(field.cell[i], field.heading[i], field.sensor_steps(i))
-    return {"maps": ego.crops(field.cell[i], field.heading[i]), "features": feats}
+    maps = ego.observe(field.state, field.cell[i], h, reading.steps, reading.distances, reading.misread)
+    return {"maps": maps, "features": feats}

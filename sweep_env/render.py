@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from sweep_env import geometry
+from sweep_env import geometry, sensors
 from sweep_env.dynamics import SWEPT
 
 if TYPE_CHECKING:
@@ -67,7 +67,7 @@ def draw_field(
         cell, h = field.cell[i], field.heading[i]
         row, col = divmod(cell, lay.stride)
         # Sensor rays, coloured by their noise-free reading, out to the first blocked cell.
-        for k, d in zip(field.sensor_steps(i), (h, (h + 2) % 8, (h - 2) % 8), strict=True):
+        for k, d in zip(field.sensor_steps(i), sensors.directions(h), strict=True):
             dx, dy = geometry.HEADING_DIRS[d]
             scale = geometry.step_scale(d)
             dist = field.distance(k, d)

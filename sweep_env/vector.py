@@ -11,11 +11,13 @@ env's order.
 
 Memory: with a pinned layout (``layout_seed`` or ``layout``) every env reads one layout's tables; with a new
 layout per episode each env holds its own (about 3.5 MB for the default field).
+
+Copies (``pickle``, ``copy.deepcopy``) are exact and small: the tables and every array view are rebuilt, the
+swept map goes as one bit per cell (:meth:`SweepFieldVectorEnv.__getstate__`).
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -24,10 +26,21 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sweep_env import observations
+from sweep_env import observations, sensors
 from sweep_env.config import SweepConfig, check_int
-from sweep_env.dynamics import SWEPT, UNSWEPT, body_for
+from sweep_env.dynamics import (
+    SWEPT,
+    UNSWEPT,
+    body_for,
+    fresh_state,
+    lower_bound_steps,
+    noisy_destination,
+    segment_cells,
+)
 from sweep_env.layout import Layout, goal_cells, make_layout, pinned_layout
+
+# What a copy keeps besides the configuration: the per-env dynamic state (the swept map goes apart, as bits).
+_DYNAMIC = ("cell", "pos", "heading", "swept", "target", "area", "lower", "steps")
 
 
 class SweepFieldVectorEnv(VectorEnv):
@@ -94,6 +107,7 @@ class SweepFieldVectorEnv(VectorEnv):
         self.steps = np.zeros(n, dtype=np.int64)
         # The robot's geometry as arrays indexed by heading.
         self.move_flat = np.array(body.move_flat, dtype=np.int64)
+        self.move_cells = np.array(body.move_cells, dtype=np.int64)
         self.move_dx = np.array([m[0] for m in body.moves], dtype=np.float64)
         self.move_dy = np.array([m[1] for m in body.moves], dtype=np.float64)
         self.gain_max = np.array(body.gain_max, dtype=np.int64)
@@ -111,14 +125,43 @@ class SweepFieldVectorEnv(VectorEnv):
         self.front_cols = np.arange(width)
         heads = np.arange(8)
         self.turn = np.stack([heads, (heads + 1) % 8, (heads - 1) % 8])  # [action, heading] -> new heading
-        self.dirs = np.stack([heads, (heads + 2) % 8, (heads - 2) % 8], axis=1)  # front, left, right
-        self.dir_scale = self.scale[self.dirs]
-        self.code_weights = np.array([18, 6, 2], dtype=np.int64)  # ((front * 3 + left) * 3 + right) * 2
+        self.dir_scale = self.scale[sensors.SENSOR_DIRS]
         if body.strip_upto:
             depth = max(body.strip_depth)
             self.strip_upto = np.array([u + [u[-1]] * (depth + 1 - len(u)) for u in body.strip_upto], dtype=np.int64)
             self.strip_depth = np.array(body.strip_depth, dtype=np.int64)
         self._allocated = True
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The keywords, generators, layouts and per-env state; the swept map as bits. Views and tables go."""
+        keep = ("num_envs", "max_episode_steps", "render_mode", "config", "metadata", "_rngs", "pinned", "layouts")
+        state = {k: self.__dict__[k] for k in keep}
+        state.update(_autoreset=self._autoreset.copy(), egos=self.egos, _allocated=self._allocated)
+        if self._allocated:
+            state["dynamic"] = {k: getattr(self, k) for k in _DYNAMIC}
+            state["swept_bits"] = np.packbits(self.state == SWEPT, axis=1)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        dynamic, bits = state.pop("dynamic", None), state.pop("swept_bits", None)
+        allocated = state.pop("_allocated")
+        self.__dict__.update(state)
+        n = self.num_envs
+        self.single_observation_space = observations.observation_space(self.config)
+        self.single_action_space = spaces.Discrete(3)
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self._all = np.ones(n, dtype=bool)
+        self._all.flags.writeable = False
+        self._allocated = False
+        if allocated:
+            self._allocate(self.layouts[0])
+            for k, v in dynamic.items():
+                np.copyto(getattr(self, k), v)  # into the arrays _allocate made (pos keeps its x, y views)
+            swept = np.unpackbits(bits, axis=1, count=self.ncells).astype(bool)
+            for i, lay in enumerate(self.layouts):
+                self._set_layout(i, lay)
+                np.copyto(self.state[i], np.where(swept[i], SWEPT, fresh_state(lay)))
 
     def _set_layout(self, i: int, lay: Layout) -> None:
         self.layouts[i] = lay
@@ -138,17 +181,17 @@ class SweepFieldVectorEnv(VectorEnv):
         if not self._allocated:
             self._allocate(lay)
         self._set_layout(i, lay)
-        np.copyto(self.state[i], np.where(lay.working, UNSWEPT, 0).astype(np.int8).ravel())
+        np.copyto(self.state[i], fresh_state(lay))
         row, col = lay.start
         self.cell[i] = lay.flat(row, col)
         self.x[i], self.y[i] = col - lay.pad + 0.5, row - lay.pad + 0.5
         self.heading[i] = cfg.start_heading
         self.steps[i] = 0
         if self.egos is not None:
-            self.egos[i].reset(lay, self.state[i], self.body)
+            self.egos[i].reset(lay, self.body)
         self.swept[i] = 0
         self.swept[i] = self._sweep(np.array([i]), self.cell[i : i + 1])[0]
-        self.lower[i] = math.ceil((self.target[i] - self.swept[i]) / self.body.max_gain)
+        self.lower[i] = lower_bound_steps(int(self.target[i]), int(self.swept[i]), self.body.max_gain)
 
     # ------------------------------------------------------------------ API
     def reset(
@@ -190,7 +233,7 @@ class SweepFieldVectorEnv(VectorEnv):
             moved, collided = self._forward_noisy(fwd)
         else:
             dest = self.cell + self.move_flat[h0]
-            moved = fwd & self.reach[self.reach_base + dest]
+            moved = fwd & ~self._blocked(h0)
             collided = fwd ^ moved
             np.copyto(self.cell, dest, where=moved)
             np.add(self.x, self.move_dx[h0], out=self.x, where=moved)
@@ -222,25 +265,29 @@ class SweepFieldVectorEnv(VectorEnv):
         return tuple(draw_field(_FieldView(self, i), self.config) for i in range(self.num_envs))
 
     # ------------------------------------------------------------- internals
+    def _blocked(self, h: np.ndarray) -> np.ndarray:
+        """Field.blocked for every env facing ``h``: the body would touch an obstacle along the move."""
+        band = self.band[self.table_base + h * self.ncells + self.cell]
+        return (band <= self.move_cells[h]) | ~self.reach[self.reach_base + self.cell + self.move_flat[h]]
+
     def _forward_noisy(self, fwd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Forward moves under motion noise, env by env from each env's generator (Field.forward's order)."""
-        len_std, ang_std = self.config.motion_noise
-        body = self.body
+        """Forward moves under motion noise, env by env from each env's generator (Field.forward's rule)."""
         moved = np.zeros(self.num_envs, dtype=bool)
         collided = fwd.copy()
         for i in np.flatnonzero(fwd):
-            rng, h, lay = self._rngs[i], int(self.heading[i]), self.layouts[i]
-            length = body.move_length[h] + (rng.normal(0.0, len_std) if len_std else 0.0)
-            angle = math.radians(45.0 * h + (rng.normal(0.0, ang_std) if ang_std else 0.0))
-            nx, ny = float(self.x[i]) + length * math.cos(angle), float(self.y[i]) - length * math.sin(angle)
-            col, row = math.floor(nx) + lay.pad, math.floor(ny) + lay.pad
-            if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
-                continue
-            cell = row * lay.stride + col
-            if not self.reach[self.reach_base[i] + cell]:
-                continue
-            self.x[i], self.y[i], self.cell[i] = nx, ny, cell
-            moved[i], collided[i] = True, False
+            lay, x, y = self.layouts[i], float(self.x[i]), float(self.y[i])
+            nx, ny = noisy_destination(x, y, int(self.heading[i]), self.body, self.config.motion_noise, self._rngs[i])
+            cell = int(self.cell[i])
+            for col, row in segment_cells(x, y, nx, ny)[1:]:  # every cell the centre crosses must be free
+                col, row = col + lay.pad, row + lay.pad
+                if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
+                    break
+                cell = row * lay.stride + col
+                if not self.reach[self.reach_base[i] + cell]:
+                    break
+            else:
+                self.x[i], self.y[i], self.cell[i] = nx, ny, cell
+                moved[i], collided[i] = True, False
         return moved, collided
 
     def _sweep(self, idx: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -248,7 +295,7 @@ class SweepFieldVectorEnv(VectorEnv):
         where = (cells + self.base[idx])[:, None] + self.footprint
         fresh = self.flat_state[where] == UNSWEPT
         self.flat_state[where] = SWEPT
-        gain = fresh.sum(axis=1, dtype=np.int16).astype(np.int64)
+        gain = fresh.sum(axis=1, dtype=np.int64)  # int64: a large footprint overflows int16
         self.swept[idx] += gain
         if self.egos is not None:
             for k, i in enumerate(idx):
@@ -256,15 +303,14 @@ class SweepFieldVectorEnv(VectorEnv):
                     self.egos[i].swept(where[k][fresh[k]] - self.base[i])
         return gain
 
-    def _sensor_steps(self) -> tuple[np.ndarray, np.ndarray]:
-        dirs = self.dirs[self.heading]
-        ks = self.sensor[(self.table_base + self.cell)[:, None] + dirs * self.ncells]
-        return dirs, ks
+    def _sensor_steps(self) -> np.ndarray:
+        dirs = sensors.SENSOR_DIRS[self.heading]
+        return self.sensor[(self.table_base + self.cell)[:, None] + dirs * self.ncells]
 
     def _front_swept(self) -> np.ndarray:
         """S'_t of every env, as Field.front_swept (1 for a blocked move)."""
         h, cell, body = self.heading, self.cell, self.body
-        blocked = ~self.reach[self.reach_base + cell + self.move_flat[h]]
+        blocked = self._blocked(h)
         where = self.front[h]
         where += (self.base + cell)[:, None]
         if body.strip_upto:
@@ -278,8 +324,8 @@ class SweepFieldVectorEnv(VectorEnv):
         else:
             v = self.flat_state[where]
             # Cells are 0 (not working), 1 (unswept) or 2 (swept): the sum and the odd ones give both counts.
-            total = v.sum(axis=1, dtype=np.int16).astype(np.int64)
-            unswept = (v & 1).sum(axis=1, dtype=np.int16).astype(np.int64)
+            total = v.sum(axis=1, dtype=np.int64)  # int64: a large front field overflows int16
+            unswept = (v & 1).sum(axis=1, dtype=np.int64)
             sweepable = (total + unswept) // 2 - self.front_pad[h]
         empty = blocked | (sweepable == 0)
         fs = (sweepable - unswept) / np.where(empty, 1, sweepable)
@@ -288,8 +334,8 @@ class SweepFieldVectorEnv(VectorEnv):
 
     def _observe(self, gain: np.ndarray, gain_max: np.ndarray, collided: np.ndarray) -> tuple[Any, dict[str, Any]]:
         cfg, n = self.config, self.num_envs
-        dirs, ks = self._sensor_steps()
-        d = (ks - 0.5) * self.dir_scale[self.heading] - self.body.sensor_offset
+        ks = self._sensor_steps()
+        d = sensors.distance(ks, self.dir_scale[self.heading], self.body.sensor_offset)
         if cfg.sensor_noise:
             for i in range(n):
                 noise = self._rngs[i].normal(0.0, cfg.sensor_noise, size=3)
@@ -297,11 +343,12 @@ class SweepFieldVectorEnv(VectorEnv):
         rd = (d < cfg.close_range).astype(np.int64) + (d < cfg.far_range)
         fs = self._front_swept()
         alpha = (fs >= cfg.theta).astype(np.int64)  # eq. (2)
+        misread = np.zeros(n, dtype=bool)
         if cfg.swept_flip_prob:
             for i in range(n):
-                if self._rngs[i].random() < cfg.swept_flip_prob:
-                    alpha[i] = 1 - alpha[i]
-        code = rd @ self.code_weights + alpha
+                misread[i] = self._rngs[i].random() < cfg.swept_flip_prob
+            alpha ^= misread
+        code = sensors.state_code(rd[:, 0], rd[:, 1], rd[:, 2], alpha)
         values = {
             "coverage": self.swept / self.area,
             "coverage_gain": gain / self.area,
@@ -320,20 +367,19 @@ class SweepFieldVectorEnv(VectorEnv):
             info[key], info[f"_{key}"] = value, self._all
         if cfg.obs_mode == "discrete":
             return code, info
-        feats = observations.features(d, fs, self.heading, alpha, cfg.far_range)
+        feats = observations.features(d, fs, misread, self.heading, alpha, cfg.far_range)
         if cfg.obs_mode == "features":
             return feats, info
         maps = np.empty((n, *self.single_observation_space["maps"].shape), dtype=np.uint8)
         for i, ego in enumerate(self.egos):
-            c, hd = int(self.cell[i]), int(self.heading[i])
-            ego.sense(c, hd, tuple(int(k) for k in ks[i]))  # the noise-free steps read above
-            maps[i] = ego.crops(c, hd)
+            steps = tuple(int(k) for k in ks[i])  # the noise-free steps read above
+            maps[i] = ego.observe(self.state[i], int(self.cell[i]), int(self.heading[i]), steps, d[i], misread[i])
         return {"maps": maps, "features": feats}, info
 
     def sensor_row(self, i: int, h: int, cell: int) -> list[int]:
         """Env i's noise-free sensor steps (front, left, right) at ``cell`` facing ``h``."""
         base = int(self.table_base[i]) + cell
-        return [int(self.sensor[base + d * self.ncells]) for d in (h, (h + 2) % 8, (h - 2) % 8)]
+        return [int(self.sensor[base + d * self.ncells]) for d in sensors.directions(h)]
 
 
 class _FieldView:
@@ -349,4 +395,4 @@ class _FieldView:
         return self._env.sensor_row(self._i, self.heading[0], self.cell[0])
 
     def distance(self, k: int, h: int) -> float:
-        return (k - 0.5) * self.body.scale[h] - self.body.sensor_offset
+        return sensors.distance(k, self.body.scale[h], self.body.sensor_offset)

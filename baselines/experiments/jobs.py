@@ -26,7 +26,7 @@ from baselines.experiments.protocol import TrialRecord, run_trial
 from baselines.experiments.registry import entry
 from sweep_env.files import FolderLock, remove_stale_temps, write_bytes, write_json
 
-RESULT_VERSION = 2  # bump when a code change alters what a run produces (2: the fidelity fixes of issue 8)
+RESULT_VERSION = 3  # bump when a code change alters what a run produces (2: issue 8's fidelity fixes; 3: the move rule, team ray sensing)
 
 
 @dataclass(frozen=True)
