@@ -8,6 +8,7 @@ into generation (eqs. 11-16) every N macro time steps.
 from __future__ import annotations
 
 import math
+import os
 import random
 from collections import deque
 from os import PathLike
@@ -178,5 +179,12 @@ class LCRSAgent:
 
     @classmethod
     def load(cls, path: str | PathLike[str]) -> LCRSAgent:
-        """Read a checkpoint written by :meth:`save`; a corrupt or foreign file raises ValueError."""
-        return cls.from_state_dict(checkpoint.read_json(path))
+        """Read a checkpoint written by :meth:`save`; a corrupt or foreign file raises
+        :class:`~lcrs_agent.checkpoint.CheckpointError` (a ValueError) naming the file."""
+        data = checkpoint.read_json(path)
+        try:
+            return cls.from_state_dict(data)
+        except checkpoint.CheckpointError as err:
+            raise checkpoint.CheckpointError(
+                f"{os.fspath(path)}: {err}; it cannot be resumed or shown: train again into a new --out"
+            ) from None

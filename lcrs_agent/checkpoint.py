@@ -28,8 +28,15 @@ def read_json(path: str | PathLike[str]) -> dict[str, Any]:
     try:
         with open(path, encoding="utf-8") as f:
             data = json.load(f)
-    except json.JSONDecodeError as err:
-        raise CheckpointError(f"{os.fspath(path)} is not a valid checkpoint: corrupt JSON ({err})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise CheckpointError(
+            f"{os.fspath(path)} is not a valid checkpoint: corrupt JSON ({err}); it may be truncated: "
+            "train again into a new --out"
+        ) from None
+    except IsADirectoryError:
+        raise CheckpointError(f"{os.fspath(path)} is a folder, not a checkpoint file (OUT/agent.json)") from None
+    except FileNotFoundError:
+        raise CheckpointError(f"{os.fspath(path)} does not exist; give the agent.json a training run wrote") from None
     if not isinstance(data, dict):
         raise CheckpointError(f"{os.fspath(path)} is not a valid checkpoint: top level is not an object")
     return data

@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import argparse
 import ast
+import contextlib
 import csv
 import dataclasses
 import difflib
 import io
 import json
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 from lcrs_agent.agent import LCRSAgent
-from lcrs_agent.checkpoint import CheckpointError
 from lcrs_agent.config import LCRS_FIELDS
 from lcrs_agent.train import CSV_COLUMNS, EpisodeRecord, train
 from lcrs_agent.variants import VARIANTS, make_variant, make_variant_env
@@ -44,6 +45,33 @@ def parse_kv(items: Sequence[str], flag: str, valid: Sequence[str] | None = None
         except (ValueError, SyntaxError):
             out[key] = raw
     return out
+
+
+def out_folder(path: str | Path, flag: str = "--out") -> Path:
+    """The output folder of ``flag``, created if needed; a file there, or a folder that cannot be made or written,
+    is a one-line error naming the flag and the path."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise SystemExit(f"error: {flag} {p} is a file, not a folder; give a folder path")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise SystemExit(f"error: {flag} {p} cannot be created: {err.strerror} ({err.filename})") from None
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise SystemExit(f"error: {flag} {p} is not writable; give a folder you can write to")
+    return p
+
+
+@contextlib.contextmanager
+def one_line_errors() -> Iterator[None]:
+    """A command's body: a bad input (ValueError), a busy folder or a file system error becomes ``error: ...``."""
+    try:
+        yield
+    except (ValueError, FolderBusy) as err:
+        raise SystemExit(f"error: {err}") from None
+    except OSError as err:
+        where = f"{err.filename}: " if err.filename else ""
+        raise SystemExit(f"error: {where}{err.strerror or err}") from None
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -76,7 +104,14 @@ def read_rows(path: Path, below: int) -> list[list[str]]:
         return []
     with path.open(newline="") as f:
         rows = list(csv.reader(f))
-    return [r for r in rows[1:] if r and int(r[0]) < below]
+    if not rows or rows[0] != list(CSV_COLUMNS):
+        raise ValueError(f"{path} is not an episodes.csv of this package (header {rows[:1]}); move it away to resume")
+    try:
+        return [r for r in rows[1:] if r and int(r[0]) < below]
+    except ValueError:
+        raise ValueError(
+            f"{path} has a corrupt row (episode numbers must be integers); move it away to resume"
+        ) from None
 
 
 def write_rows(path: Path, rows: list[list[object]]) -> None:
@@ -144,10 +179,10 @@ def _resume_conflicts(agent: LCRSAgent, args: argparse.Namespace, env_kwargs: di
 def cmd_train(args: argparse.Namespace) -> int:
     import sweep_env
 
-    out = Path(args.out)
-    ckpt = out / "agent.json"
     env_kwargs = parse_kv(args.env_arg, "--env-arg", sweep_env.ENV_KEYWORDS)
     agent_kwargs = parse_kv(args.agent_arg, "--agent-arg", LCRS_FIELDS)
+    out = out_folder(args.out)
+    ckpt = out / "agent.json"
     for flag, key in (("--theta", "theta"), ("--layout-seed", "layout_seed")):
         value = getattr(args, key)
         if value is None:
@@ -236,10 +271,7 @@ def fifths(steps: Sequence[int]) -> str:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    try:
-        agent = LCRSAgent.load(args.checkpoint)
-    except (OSError, CheckpointError) as err:
-        raise SystemExit(f"error: {err}") from None
+    agent = LCRSAgent.load(args.checkpoint)
     sname, aname = _state_namer(agent), _action_namer(agent)
     print(
         f"{args.checkpoint}: variant {agent.metadata.get('variant', '?')}, {agent.episodes} episodes, "
@@ -292,13 +324,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if getattr(args, "episodes", 0) < 0:
-        raise SystemExit("error: --episodes must be >= 0")
+        raise SystemExit(f"error: --episodes must be >= 0, got {args.episodes}")
     if getattr(args, "save_every", 0) < 0:
-        raise SystemExit("error: --save-every must be >= 0")
-    try:
+        raise SystemExit(f"error: --save-every must be >= 0, got {args.save_every}")
+    if getattr(args, "top", 0) < 0:
+        raise SystemExit(f"error: --top must be >= 0, got {args.top}")
+    with one_line_errors():
         return args.func(args)
-    except (ValueError, CheckpointError, FolderBusy) as err:
-        raise SystemExit(f"error: {err}") from None
 
 
 if __name__ == "__main__":

@@ -53,8 +53,12 @@ def variant_config(name: str, **overrides: Any) -> LCRSConfig:
     ``max_repeats`` may be overridden (the Step 3 ablation of sarsa and sarsa_s).
     """
     spec = variant_spec(name)
-    if "macros" in overrides and overrides["macros"] != spec.macros:
-        raise ValueError(f"variant {name!r} has macros={spec.macros}; choose another variant instead")
+    LCRSConfig(**overrides)  # each value checked on its own first: macros=1 is not macros=True
+    if "macros" in overrides and overrides["macros"] is not spec.macros:
+        raise ValueError(
+            f"macros={overrides['macros']!r} contradicts variant {name!r}, which has macros={spec.macros}; "
+            "choose another variant instead"
+        )
     return LCRSConfig(**{"max_repeats": spec.max_repeats, **overrides, "macros": spec.macros})
 
 
@@ -63,6 +67,9 @@ def make_variant_env(name: str, **env_kwargs: Any) -> gym.Env:
     import sweep_env
 
     spec = variant_spec(name)
+    mode = env_kwargs.get("obs_mode", "discrete")
+    if mode != "discrete":
+        raise ValueError(f"obs_mode={mode!r}: the tabular variants read the paper's 54 states, obs_mode='discrete'")
     env = gym.make(sweep_env.ENV_ID, **env_kwargs)
     return env if spec.swept_flag else sweep_env.HideSweptFlag(env)
 
@@ -73,11 +80,16 @@ def make_variant(
     """(env, agent) for a variant, wired so the agent's state space matches the env's.
 
     ``env_kwargs`` go to ``gym.make("SweepField-v0", ...)``; ``agent_config``
-    overrides LCRSConfig fields (a dict, or a whole LCRSConfig whose ``macros``
-    must agree with the variant).
+    overrides LCRSConfig fields: a dict, or an LCRSConfig, whose fields left at their defaults take the
+    variant's values (a ``macros`` that contradicts the variant is an error naming the field).
     """
-    if isinstance(agent_config, LCRSConfig):
-        agent_config = dataclasses.asdict(agent_config)
+    if isinstance(agent_config, LCRSConfig):  # the fields the user set: the rest take the variant's values
+        default = LCRSConfig()
+        agent_config = {
+            f.name: getattr(agent_config, f.name)
+            for f in dataclasses.fields(LCRSConfig)
+            if getattr(agent_config, f.name) != getattr(default, f.name)
+        }
     config = variant_config(name, **(agent_config or {}))
     env = make_variant_env(name, **env_kwargs)
     agent = LCRSAgent.for_env(env, config, seed=seed)

@@ -56,6 +56,17 @@ def replacing(path: str | PathLike[str]) -> Iterator[str]:
         raise
 
 
+def read_json(path: str | PathLike[str], what: str, remedy: str) -> Any:
+    """The JSON in ``path``; a missing, unreadable or corrupt file is a ValueError naming it, ``what`` it should
+    be and ``remedy``, what to do about it."""
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"{os.fspath(path)} does not exist: no {what} there") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{os.fspath(path)} is not a valid {what} ({err}); {remedy}") from None
+
+
 def write_bytes(path: str | PathLike[str], data: bytes) -> None:
     """Write ``data`` to ``path`` atomically: a unique temp file in the same folder, fsync, then rename."""
     with replacing(path) as tmp, open(tmp, "wb") as f:

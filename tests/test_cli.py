@@ -76,12 +76,14 @@ def test_ctrl_c_saves_a_resumable_checkpoint(tmp_path):
         str(tmp_path),
         "--no-progress",
         "--save-every",
-        "0",
+        "1",
         *ENV,
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stdout.readline().startswith("training lcrs")
-    time.sleep(2.0)
+    while not (tmp_path / "agent.json").exists():  # the event: the first episode's checkpoint is written
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err

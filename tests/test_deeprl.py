@@ -63,21 +63,27 @@ def test_preset_ids():
     assert gym.make("SweepField-Small-v0").unwrapped.config.field_size == 200
 
 
-def run_both(n: int, steps: int, seed: int = 0, env_id: str = "SweepField-v0", **kwargs) -> int:
-    """Step Gymnasium's SyncVectorEnv and the native one side by side; assert they agree; count the episode ends."""
+def run_both(n: int, steps: int, seed: int = 0, env_id: str = "SweepField-v0", **kwargs) -> tuple[int, int]:
+    """Step Gymnasium's SyncVectorEnv and the native one side by side; assert they agree bit for bit; return the
+    fewest terminations and truncations of any one env."""
     sync = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kwargs)
     native = gym.make_vec(env_id, num_envs=n, **kwargs)
     assert isinstance(native.unwrapped, SweepFieldVectorEnv)
     assert native.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
-    assert data_equivalence(sync.reset(seed=seed), native.reset(seed=seed))
+    assert data_equivalence(sync.reset(seed=seed), native.reset(seed=seed), exact=True)
     rng = np.random.default_rng(seed)
-    ends = 0
+    terms, truncs = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
     for t in range(steps):
-        actions = rng.integers(0, 3, size=n)
+        actions = rng.choice(3, size=n, p=[0.6, 0.2, 0.2])
         a, b = sync.step(actions), native.step(actions)
-        assert data_equivalence(a, b), f"step {t}"
-        ends += int((a[2] | a[3]).sum())
-    return ends
+        assert data_equivalence(a, b, exact=True), f"step {t}"
+        terms += a[2]
+        truncs += a[3]
+    return int(terms.min()), int(truncs.min())
+
+
+ROOM = "\n".join(["#" * 12] + ["#" + "." * 10 + "#"] * 3 + ["#...##.....#"] + ["#" + "." * 10 + "#"] * 6 + ["#" * 12])
+"""A 120 px custom map with a wall stub: random episodes to half coverage take 270 steps (median)."""
 
 
 @pytest.mark.parametrize(
@@ -92,11 +98,25 @@ def run_both(n: int, steps: int, seed: int = 0, env_id: str = "SweepField-v0", *
     ids=["default", "pinned-footprint", "noisy", "features-strip", "egocentric-ray"],
 )
 def test_native_vector_env_equals_single_envs_bit_for_bit_across_autoresets(kwargs):
-    assert run_both(3, 300, **TINY, **kwargs) >= 3  # several autoresets on the way
+    assert sum(run_both(3, 300, **TINY, **kwargs)) >= 1  # every env autoresets on the way
 
 
-def test_native_vector_env_completes_episodes_like_single_envs():
-    assert run_both(2, 2500, env_id="SweepField-Small-v0") >= 1  # terminations, not just time limits
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"layout": ROOM},
+        {"layout": ROOM, "obs_mode": "features", "sensor_model": "ray", "sensor_noise": 3.0, "swept_flip_prob": 0.2},
+        {"layout": ROOM, "front_field": "strip", "motion_noise": (1.0, 6.0), "sensor_noise": 2.0},
+        {"layout": ROOM, "obs_mode": "egocentric", "swept_flip_prob": 0.1, "sensor_noise": 3.0},
+        {"field_size": 80, "n_obstacles": 2, "obstacle_size": (10, 20), "robot_radius": 7, "step_length": 5},
+        {"field_size": 100, "n_obstacles": 1, "robot_radius": 12, "step_length": 24, "front_field": "footprint"},
+    ],
+    ids=["room", "room-features-ray-noisy", "room-strip-motion", "room-egocentric-noisy", "r7-step5", "r12-step24"],
+)
+def test_native_vector_env_equals_single_envs_through_many_terminations(kwargs):
+    """N = 8; each env terminates (reaches the goal, here half the working field) at least 3 times."""
+    terms, _ = run_both(8, 2000, max_episode_steps=5000, coverage_goal=0.5, **kwargs)
+    assert terms >= 3
 
 
 def test_vector_infos_stack():

@@ -115,7 +115,8 @@ def test_segment_cells_is_an_exact_grid_traversal():
         x0, y0, x1, y1 = rng.uniform(0, 20, 4)
         cells = segment_cells(x0, y0, x1, y1)
         t = np.linspace(0, 1, 4000)
-        sampled = set(zip(np.floor(x0 + t * (x1 - x0)).astype(int), np.floor(y0 + t * (y1 - y0)).astype(int)))
+        xs, ys = np.floor(x0 + t * (x1 - x0)).astype(int), np.floor(y0 + t * (y1 - y0)).astype(int)
+        sampled = set(zip(xs, ys, strict=True))
         assert sampled <= set(cells) and cells[0] == (int(x0), int(y0)) and cells[-1] == (int(x1), int(y1))
 
 

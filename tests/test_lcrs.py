@@ -383,8 +383,17 @@ def test_variants_are_wired_to_their_envs():
         env, agent = make_variant(name, **SMALL)
         assert env.observation_space.n == agent.n_states == n_states
         assert agent.config.macros is macros and agent.n_macros == n_states * 3
-    with pytest.raises(ValueError, match="variant 'sarsa' has macros=False"):
+    with pytest.raises(ValueError, match="macros=True contradicts variant 'sarsa', which has macros=False"):
         make_variant("sarsa", agent_config={"macros": True})
+
+
+def test_a_variant_takes_a_config_object_whose_default_fields_take_the_variants_values():
+    _, agent = make_variant("sarsa_s", agent_config=LCRSConfig(tau=0.3), **SMALL)
+    assert (agent.config.tau, agent.config.macros, agent.config.max_repeats) == (0.3, False, 0)
+    _, agent = make_variant("lcrs", agent_config=LCRSConfig(tau=0.3, max_repeats=5), **SMALL)
+    assert (agent.config.tau, agent.config.macros, agent.config.max_repeats) == (0.3, True, 5)
+    with pytest.raises(ValueError, match="macros=False contradicts variant 'lcrs'"):
+        make_variant("lcrs", agent_config=LCRSConfig(macros=False), **SMALL)
 
 
 def test_inspection_text():

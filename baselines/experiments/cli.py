@@ -26,9 +26,9 @@ from baselines.experiments.plan import FULL, QUICK, STAGES
 from baselines.experiments.registry import REGISTRY
 from baselines.experiments.report import build_report
 from baselines.experiments.reproduce import reproduce
-from lcrs_agent.cli import parse_kv
-from lcrs_agent.config import LCRS_FIELDS
-from sweep_env.files import FolderBusy, FolderLock, write_bytes
+from lcrs_agent.cli import one_line_errors, out_folder, parse_kv
+from lcrs_agent.config import LCRS_FIELDS, LCRSConfig
+from sweep_env.files import FolderLock, write_bytes
 
 COMPARE_DOC = """``python -m baselines.compare``: every agent under one protocol, a Table IV, learning curves, videos.
 
@@ -87,13 +87,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep.add_argument("dir")
     rep.add_argument("--docs", default=None, help="write there instead of DIR (e.g. docs)")
     args = p.parse_args(argv)
-    try:
+    import sweep_env
+
+    with one_line_errors():
         if args.command == "reproduce":
             if args.workers < 1:
                 raise ValueError(f"--workers must be >= 1, got {args.workers}")
-            out = Path(args.out)
             plan = QUICK if args.quick else FULL
             extra = _env_args(args.env_arg, ("theta", "layout_seed"))
+            sweep_env.SweepConfig(**{k: v for k, v in extra.items() if k != "max_episode_steps"})
+            out = out_folder(args.out)
             if extra:
                 plan = dataclasses.replace(plan, env_kwargs={**plan.env_kwargs, **extra})
             stages = STAGES if args.stage == "all" else (args.stage,)
@@ -103,13 +106,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"wrote {out / 'REPRODUCTION.md'} and {out / 'figures'}/")
         else:
             run_dir = Path(args.dir)
-            if not (run_dir / "plan.json").exists():
-                raise ValueError(f"{run_dir} holds no reproduction (no plan.json)")
-            dest = Path(args.docs) if args.docs else run_dir
+            if not (run_dir / "plan.json").is_file():
+                raise ValueError(
+                    f"{run_dir} holds no reproduction (no plan.json); give the --out of sweepfield reproduce"
+                )
+            dest = out_folder(args.docs, "--docs") if args.docs else run_dir
             build_report(run_dir, dest)
             print(f"wrote {dest / 'REPRODUCTION.md'} and {dest / 'figures'}/")
-    except (ValueError, FolderBusy) as err:
-        raise SystemExit(f"error: {err}") from None
     return 0
 
 
@@ -173,6 +176,10 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
         raise SystemExit(f"error: --agents is empty; give a comma-separated list from: {', '.join(REGISTRY)}")
     env_kwargs = _env_args(args.env_arg, ("layout_seed",))
     agent_kwargs = parse_kv(args.agent_arg, "--agent-arg", LCRS_FIELDS)
+    try:
+        LCRSConfig(**agent_kwargs)
+    except ValueError as err:
+        raise SystemExit(f"error: --agent-arg: {err}") from None
     if args.coverage_goal is not None:
         if "coverage_goal" in env_kwargs:
             raise SystemExit(
@@ -184,38 +191,35 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     except (TypeError, ValueError) as err:
         raise SystemExit(f"error: --env-arg: {err}") from None
     goal = env_kwargs.get("coverage_goal", 0.8)
-    out = Path(args.out)
+    out = out_folder(args.out)
     t0 = time.perf_counter()
-    try:
-        with FolderLock(out):
-            specs = compare_specs(
-                agents,
-                args.trials,
-                args.episodes,
-                env_kwargs,
-                eval_episodes=args.eval_episodes,
-                sb3_steps=args.sb3_steps,
-                budget_factor=args.sb3_budget_factor,
-                media=not args.no_media,
-                agent_kwargs=agent_kwargs,
-            )
-            results = execute(specs, out / "runs", Executor(args.workers), progress=not args.no_progress)
-            records = [results[s.key] for s in sorted(specs, key=lambda s: (agents.index(s.agent), s.trial))]
-            for s in specs:
-                for name in (f"{s.media}.mp4", f"final_field_{s.media}.png") if s.media else ():
-                    src = out / "runs" / f"{s.key}.{name}"
-                    if src.exists():
-                        write_bytes(out / name, src.read_bytes())
-            wall = time.perf_counter() - t0
-            header = (
-                f"{args.trials} trials x {args.episodes} episodes (trial i: layout seed i, agent seed i); "
-                f"env {env_kwargs or 'defaults'}; {args.workers} worker(s); wall time {wall:.0f} s; "
-                f"{platform.machine()}, Python {platform.python_version()}.\n\n"
-                f"Command: `python -m baselines.compare {shlex.join(argv if argv is not None else sys.argv[1:])}`"
-            )
-            write_outputs(records, out, header, args.episodes, goal)
-    except (ValueError, FolderBusy) as err:
-        raise SystemExit(f"error: {err}") from None
+    with one_line_errors(), FolderLock(out):
+        specs = compare_specs(
+            agents,
+            args.trials,
+            args.episodes,
+            env_kwargs,
+            eval_episodes=args.eval_episodes,
+            sb3_steps=args.sb3_steps,
+            budget_factor=args.sb3_budget_factor,
+            media=not args.no_media,
+            agent_kwargs=agent_kwargs,
+        )
+        results = execute(specs, out / "runs", Executor(args.workers), progress=not args.no_progress)
+        records = [results[s.key] for s in sorted(specs, key=lambda s: (agents.index(s.agent), s.trial))]
+        for s in specs:
+            for name in (f"{s.media}.mp4", f"final_field_{s.media}.png") if s.media else ():
+                src = out / "runs" / f"{s.key}.{name}"
+                if src.exists():
+                    write_bytes(out / name, src.read_bytes())
+        wall = time.perf_counter() - t0
+        header = (
+            f"{args.trials} trials x {args.episodes} episodes (trial i: layout seed i, agent seed i); "
+            f"env {env_kwargs or 'defaults'}; {args.workers} worker(s); wall time {wall:.0f} s; "
+            f"{platform.machine()}, Python {platform.python_version()}.\n\n"
+            f"Command: `python -m baselines.compare {shlex.join(argv if argv is not None else sys.argv[1:])}`"
+        )
+        write_outputs(records, out, header, args.episodes, goal)
     print((out / "summary.md").read_text())
     print(
         f"wrote {out}/summary.csv, summary.md, learning_curves.png, coverage_steps.png, records.json"

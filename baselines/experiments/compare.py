@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -23,7 +22,7 @@ from baselines.experiments.metrics import AgentSummary, mean_coverage_curve, sum
 from baselines.experiments.plots import plot_coverage_curves, plot_step_curves
 from baselines.experiments.protocol import TrialRecord
 from baselines.experiments.registry import REGISTRY, entry
-from sweep_env.files import write_json, write_text
+from sweep_env.files import read_json, write_json, write_text
 
 SUMMARY_COLUMNS = (
     "agent",
@@ -213,5 +212,9 @@ def write_outputs(
 
 
 def load_records(path: Path) -> list[TrialRecord]:
-    data = json.loads(Path(path).read_text())
-    return [TrialRecord(**r) for r in data["records"]]
+    remedy = "write it again with python -m baselines.compare"
+    data = read_json(path, "records file", remedy)
+    try:
+        return [TrialRecord(**r) for r in data["records"]]
+    except (TypeError, KeyError) as err:
+        raise ValueError(f"{path} is not a records file of this version ({err!r}); {remedy}") from None

@@ -24,9 +24,10 @@ from typing import Any
 
 from baselines.experiments.protocol import TrialRecord, run_trial
 from baselines.experiments.registry import entry
-from sweep_env.files import FolderLock, remove_stale_temps, write_bytes, write_json
+from sweep_env.files import FolderLock, read_json, remove_stale_temps, write_bytes, write_json
 
-RESULT_VERSION = 3  # bump when a code change alters what a run produces (2: issue 8's fidelity fixes; 3: the move rule, team ray sensing)
+# Bump when a code change alters what a run produces (2: issue 8's fidelity fixes; 3: the move rule, team ray sensing).
+RESULT_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -91,8 +92,12 @@ def load_result(folder: Path, key: str) -> TrialRecord | None:
     path = result_path(folder, key)
     if not path.exists():
         return None
-    data = json.loads(path.read_text())
-    return TrialRecord(**data["record"])
+    remedy = "delete it and run again: that run is then done anew"
+    data = read_json(path, "result file", remedy)
+    try:
+        return TrialRecord(**data["record"])
+    except (TypeError, KeyError) as err:
+        raise ValueError(f"{path} is not a result file of this version ({err!r}); {remedy}") from None
 
 
 def check_reachable(address: str, timeout: float = 5.0) -> None:

@@ -10,13 +10,15 @@ Fig. 6: the field at task completion of a trained LCRS agent.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from baselines.experiments.jobs import RunSpec
 from baselines.experiments.protocol import TrialRecord
+from sweep_env.files import read_json
 
 # The paper's own numbers (NOTES.md).
 PAPER_TABLE4 = {"lcrs": 4490, "sarsa_s": 6000, "sarsa_m": 6360, "sarsa": 7320}
@@ -125,6 +127,26 @@ class Plan:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    @classmethod
+    def load(cls, path: Path) -> Plan:
+        """The plan a reproduction folder was started with (its plan.json); a corrupt or foreign file is a
+        ValueError naming it."""
+        remedy = "it belongs to no reproduction of this package: use another folder"
+        data = read_json(path, "reproduction plan", remedy)
+        defaults = cls()
+        if not isinstance(data, dict) or not set(data) <= {f.name for f in fields(cls)}:
+            raise ValueError(f"{path} is not a reproduction plan: {remedy}")
+        for k, v in data.items():
+            want = type(getattr(defaults, k))
+            ok = (
+                isinstance(v, list | tuple)
+                if want is tuple
+                else isinstance(v, want) or (want in (float, type(None)) and isinstance(v, int | float | type(None)))
+            )
+            if not ok or isinstance(v, bool):
+                raise ValueError(f"{path} is not a valid reproduction plan ({k}={v!r}): {remedy}")
+        return cls.from_dict(data)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Plan:

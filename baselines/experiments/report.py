@@ -8,7 +8,6 @@ findings (one data-backed sentence per claim of the paper) to the discussion.
 from __future__ import annotations
 
 import functools
-import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -38,7 +37,7 @@ from baselines.experiments.plan import (
 )
 from baselines.experiments.plots import plot_coverage_curves, plot_step_curves, save_figure
 from baselines.experiments.protocol import TrialRecord, window_mean
-from sweep_env.files import write_bytes, write_text
+from sweep_env.files import read_json, write_bytes, write_text
 
 PAPER_ORDER = sorted(PAPER_TABLE4, key=PAPER_TABLE4.get)
 
@@ -679,8 +678,13 @@ def discussion(ctx: Context) -> list[str]:
 
 def build_report(run_dir: Path, dest: Path) -> str:
     """Write dest/REPRODUCTION.md and dest/figures/*.png from run_dir's files; return the markdown."""
-    plan = Plan.from_dict(json.loads((run_dir / "plan.json").read_text()))
-    timing = json.loads((run_dir / "timing.json").read_text()) if (run_dir / "timing.json").exists() else []
+    plan = Plan.load(run_dir / "plan.json")
+    timing_path = run_dir / "timing.json"
+    timing = (
+        read_json(timing_path, "timing file", "delete it: the report then shows no wall times")
+        if timing_path.exists()
+        else []
+    )
     figs = dest / "figures"
     figs.mkdir(parents=True, exist_ok=True)
     load = functools.cache(partial(load_result, run_dir / "runs"))  # sections share runs: read each file once

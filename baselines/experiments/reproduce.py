@@ -14,7 +14,7 @@ import numpy as np
 
 from baselines.experiments.jobs import Executor, execute, result_path
 from baselines.experiments.plan import STAGES, Plan, plan_runs
-from sweep_env.files import write_json
+from sweep_env.files import read_json, write_json
 
 
 def machine_info(workers: int, ray: str | None) -> dict[str, Any]:
@@ -53,7 +53,7 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     plan_path = out / "plan.json"
     if plan_path.exists():
-        before = Plan.from_dict(json.loads(plan_path.read_text()))  # fields added since take their defaults
+        before = Plan.load(plan_path)  # fields added since take their defaults
 
         def as_json(p: Plan) -> Any:
             return json.loads(json.dumps(p.to_dict()))  # tuples and lists alike
@@ -65,7 +65,9 @@ def reproduce(
             )
     write_json(plan_path, plan.to_dict())
     timing_path = out / "timing.json"
-    timing = json.loads(timing_path.read_text()) if timing_path.exists() else []
+    timing = (
+        read_json(timing_path, "timing file", "delete it to start the timings anew") if timing_path.exists() else []
+    )
     executor = Executor(workers, ray)
     runs = plan_runs(plan)
     for stage in stages:
