@@ -99,6 +99,19 @@ def segment_cells(x0: float, y0: float, x1: float, y1: float) -> list[tuple[int,
     return cells
 
 
+def noisy_path_end(lay: Layout, x: float, y: float, nx: float, ny: float, cell: int, free) -> int | None:
+    """The cell a noisy move from (x, y) in ``cell`` to (nx, ny) ends in, or None if it is blocked: every cell the
+    centre's segment crosses (:func:`segment_cells`) must be inside the array and ``free(cell)``."""
+    for col, row in segment_cells(x, y, nx, ny)[1:]:
+        col, row = col + lay.pad, row + lay.pad
+        if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
+            return None
+        cell = row * lay.stride + col
+        if not free(cell):
+            return None
+    return cell
+
+
 class Reading(NamedTuple):
     """One robot's sensing at one step: what every observation mode is built from."""
 
@@ -332,21 +345,14 @@ class Field:
 
     def forward(self, i: int, rng: np.random.Generator) -> tuple[int, bool]:
         """A forward move of robot ``i``: returns (cells newly swept, blocked). A blocked robot stays put."""
-        cfg, body, lay = self.config, self.body, self.layout
+        cfg, body = self.config, self.body
         h = self.heading[i]
         if cfg.noisy_motion:
             x, y = self.x[i], self.y[i]
             nx, ny = noisy_destination(x, y, h, body, cfg.motion_noise, rng)
-            cell = 0
-            for col, row in segment_cells(x, y, nx, ny)[1:]:  # every cell the centre crosses must be free
-                col, row = col + lay.pad, row + lay.pad
-                if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
-                    return 0, True
-                cell = row * lay.stride + col
-                if not self.free(i, cell):
-                    return 0, True
-            if not cell:  # the centre stayed in its cell
-                cell = self.cell[i]
+            cell = noisy_path_end(self.layout, x, y, nx, ny, self.cell[i], lambda c: self.free(i, c))
+            if cell is None:
+                return 0, True
         else:
             if self.blocked(i):
                 return 0, True

@@ -35,7 +35,7 @@ from sweep_env.dynamics import (
     fresh_state,
     lower_bound_steps,
     noisy_destination,
-    segment_cells,
+    noisy_path_end,
 )
 from sweep_env.layout import Layout, goal_cells, make_layout, pinned_layout
 
@@ -277,15 +277,10 @@ class SweepFieldVectorEnv(VectorEnv):
         for i in np.flatnonzero(fwd):
             lay, x, y = self.layouts[i], float(self.x[i]), float(self.y[i])
             nx, ny = noisy_destination(x, y, int(self.heading[i]), self.body, self.config.motion_noise, self._rngs[i])
-            cell = int(self.cell[i])
-            for col, row in segment_cells(x, y, nx, ny)[1:]:  # every cell the centre crosses must be free
-                col, row = col + lay.pad, row + lay.pad
-                if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
-                    break
-                cell = row * lay.stride + col
-                if not self.reach[self.reach_base[i] + cell]:
-                    break
-            else:
+            base = int(self.reach_base[i])
+            reach = self.reach[base : base + self.ncells]  # env i's table
+            cell = noisy_path_end(lay, x, y, nx, ny, int(self.cell[i]), reach.__getitem__)
+            if cell is not None:
                 self.x[i], self.y[i], self.cell[i] = nx, ny, cell
                 moved[i], collided[i] = True, False
         return moved, collided
