@@ -3,7 +3,8 @@
 All figures come from one process, so the ratios compare like with like:
 SweepField-v0 against CartPole-v1 under uniform-random actions with resets,
 field_size 800 against 200 (a step must cost O(robot), not O(field)),
-reset time with a fresh and with a pinned layout, and rgb_array frames/s.
+reset time with a fresh and with a pinned layout, the native vector env's reset per env with a new layout each
+time and over a cached set of layouts, and rgb_array frames/s.
 """
 
 from __future__ import annotations
@@ -34,6 +35,16 @@ def reset_ms(env: gym.Env, n: int) -> float:
     for i in range(n):
         env.reset(seed=i + 1)
     return (time.perf_counter() - t0) / n * 1e3
+
+
+def vector_reset_ms(n_envs: int, rounds: int, **kwargs) -> float:
+    """ms per env of ``reset`` on a native vector env of ``n_envs`` (after one warm-up reset)."""
+    envs = gym.make_vec("SweepField-v0", num_envs=n_envs, **kwargs)
+    envs.reset(seed=0)
+    t0 = time.perf_counter()
+    for r in range(rounds):
+        envs.reset(seed=(r + 1) * n_envs)
+    return (time.perf_counter() - t0) / (rounds * n_envs) * 1e3
 
 
 def render_fps(env: gym.Env, n: int) -> float:
@@ -70,6 +81,11 @@ def main() -> None:
     print(f"reset, new layout each time (layout_seed=None): {reset_ms(gym.make('SweepField-v0'), 30):8.1f} ms")
     pinned = reset_ms(gym.make("SweepField-v0", layout_seed=0), 300)
     print(f"reset, pinned layout (layout_seed=0):           {pinned:8.3f} ms")
+    new = vector_reset_ms(64, 2)
+    for _ in range(3):  # warm the cache: every layout of the set built once
+        vector_reset_ms(64, 2, layout_seeds=range(64))
+    cached = vector_reset_ms(64, 20, layout_seeds=range(64))
+    print(f"vector env, N = 64, reset per env: new layouts {new:8.2f} ms; a cached set of 64 {cached:8.3f} ms")
     fps1 = render_fps(gym.make("SweepField-v0", render_mode="rgb_array", layout_seed=0), 300)
     fps2 = render_fps(gym.make("SweepField-v0", render_mode="rgb_array", layout_seed=0, render_scale=2), 100)
     print(f"rgb_array: {fps1:8.0f} frames/s at render_scale 1, {fps2:8.0f} at render_scale 2")

@@ -13,7 +13,7 @@ from gymnasium.envs.registration import register, registry
 
 from sweep_env.config import ENV_KEYWORDS, SweepConfig
 from sweep_env.env import ACTION_NAMES, FORWARD, ROTATE_LEFT, ROTATE_RIGHT, SweepFieldEnv
-from sweep_env.layout import LayoutError
+from sweep_env.layout import TEST_LAYOUT_SEEDS, LayoutError
 from sweep_env.sensors import (
     N_STATES,
     N_STATES_NO_ALPHA,
@@ -91,6 +91,7 @@ __all__ = [
     "Observation",
     "SweepConfig",
     "SweepFieldEnv",
+    "TEST_LAYOUT_SEEDS",
     "aec_env",
     "decode_obs",
     "describe_obs",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from numbers import Integral, Real
 from typing import Any
@@ -48,6 +49,10 @@ def check_choice(name: str, v: Any, choices: tuple[str, ...]) -> str:
 
 
 FRONT_FIELDS = ("crescent", "footprint", "strip")
+LAYOUT_SPLITS = ("train", "test")
+TRAIN_SEEDS = 2**31
+"""The train split is the layout seeds [0, TRAIN_SEEDS); the test split lies above it."""
+MAX_LAYOUT_SEED = 2**63 - 1
 OBS_MODES = ("discrete", "features", "egocentric")
 SENSOR_MODELS = ("band", "ray")
 
@@ -87,6 +92,15 @@ class SweepConfig:
     the robot's edge to the first obstacle on its centre line."""
     coverage_goal: float = 0.8
     layout_seed: int | None = None
+    """Pin the env to this one layout (the paper's protocol: learn in one field). None: a layout per reset, drawn
+    with the env's generator from ``layout_seeds`` or else from the ``layout_split``."""
+    layout_split: str = "train"
+    """Where an unpinned env draws its layouts: 'train' (seeds [0, 2**31)) or 'test' (``TEST_LAYOUT_SEEDS``)."""
+    layout_seeds: tuple[int, ...] | None = None
+    """A set of layout seeds to draw from at each reset (uniformly, with the env's generator)."""
+    num_layouts: int | None = None
+    """Procgen-style: the ``num_layouts`` seeds ``start_layout``, ``start_layout + 1``, ... of the train split."""
+    start_layout: int = 0
     layout: Any = field(default=None, compare=False)
     """Custom map: ASCII string ('#' obstacle, '.' free) or 2-D bool array, one entry per cell."""
     layout_cell_size: int = 10
@@ -103,6 +117,9 @@ class SweepConfig:
     """Random layouts whose working field is below this fraction of the field are redrawn."""
     render_scale: int = 1
     render_fps: int = 30
+    layout_pool: Sequence[int] | None = field(default=None, init=False, repr=False, compare=False)
+    """The seeds a reset draws from when not pinned: ``layout_seeds``, the ``num_layouts`` range, or None (the
+    whole ``layout_split``)."""
     obstacle_grid: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
     """Parsed ``layout`` as a bool array in pixels (True = obstacle), or None."""
 
@@ -117,8 +134,9 @@ class SweepConfig:
                     f"field_size={self.field_size!r} contradicts layout, which is {w} px wide "
                     f"({w // cell} cells of layout_cell_size={cell}); leave field_size unset"
                 )
-            if self.layout_seed is not None:
-                raise ValueError("layout_seed cannot be combined with layout (a custom map is fixed)")
+            for name in ("layout_seed", "layout_seeds", "num_layouts"):
+                if getattr(self, name) is not None:
+                    raise ValueError(f"{name} cannot be combined with layout (a custom map is fixed)")
             if self.n_obstacles != 11 or tuple(self.obstacle_size) != (20, 80):
                 raise ValueError("n_obstacles and obstacle_size cannot be combined with layout")
             set_(self, "obstacle_grid", grid)
@@ -156,7 +174,31 @@ class SweepConfig:
         check_choice("obs_mode", self.obs_mode, OBS_MODES)
         set_(self, "coverage_goal", check_real("coverage_goal", self.coverage_goal, 0.0, 1.0, lo_open=True))
         if self.layout_seed is not None:
-            set_(self, "layout_seed", check_int("layout_seed", self.layout_seed, 0, 2**63 - 1))
+            set_(self, "layout_seed", check_int("layout_seed", self.layout_seed, 0, MAX_LAYOUT_SEED))
+        check_choice("layout_split", self.layout_split, LAYOUT_SPLITS)
+        set_(self, "start_layout", check_int("start_layout", self.start_layout, 0, TRAIN_SEEDS - 1))
+        seeds = self.layout_seeds
+        if self.num_layouts is not None:
+            n = check_int("num_layouts", self.num_layouts, 1, TRAIN_SEEDS - self.start_layout)
+            if seeds is not None:
+                raise ValueError("give layout_seeds or num_layouts (with start_layout), not both")
+            set_(self, "num_layouts", n)
+            set_(self, "layout_pool", range(self.start_layout, self.start_layout + n))
+        elif self.start_layout:
+            raise ValueError(
+                "start_layout needs num_layouts (the seeds start_layout .. start_layout + num_layouts - 1)"
+            )
+        if seeds is not None:
+            if isinstance(seeds, str | bytes) or not hasattr(seeds, "__len__") or not len(seeds):
+                raise ValueError(f"layout_seeds must be a non-empty sequence of integers, got {seeds!r}")
+            seeds = tuple(check_int(f"layout_seeds[{k}]", s, 0, MAX_LAYOUT_SEED) for k, s in enumerate(seeds))
+            set_(self, "layout_seeds", seeds)
+            set_(self, "layout_pool", seeds)
+        if self.layout_pool is not None:
+            if self.layout_seed is not None:
+                raise ValueError("layout_seed pins one layout: it cannot be combined with layout_seeds or num_layouts")
+            if self.layout_split != "train":
+                raise ValueError("layout_split chooses among all seeds of a split: leave it out with layout_seeds")
         set_(self, "sensor_noise", check_real("sensor_noise", self.sensor_noise, 0.0))
         mn = self.motion_noise
         if _is_real(mn):

@@ -29,26 +29,26 @@ import numpy as np
 
 from sweep_env import geometry, sensors
 from sweep_env.config import SweepConfig
-from sweep_env.layout import Layout, goal_cells
+from sweep_env.layout import (  # noqa: F401 (the cell values are re-exported)
+    CUSTOM_LAYOUT,
+    NOT_WORKING,
+    SWEPT,
+    UNSWEPT,
+    Layout,
+    goal_cells,
+    layout_family,
+)
 
 try:  # numpy's C function, without the Python wrapper's axis handling (2x faster on small arrays)
     from numpy._core.multiarray import count_nonzero as _count_nonzero
 except ImportError:  # pragma: no cover - other numpy layouts
     _count_nonzero = np.count_nonzero
 
-# Values of the per-cell sweep state array.
-NOT_WORKING, UNSWEPT, SWEPT = 0, 1, 2
-
 
 def _relative(flat: np.ndarray) -> tuple[np.ndarray, int]:
     """Offsets as (offsets - lo, lo): a ``take`` on ``state[cell + lo:]`` then needs no index array per call."""
     lo = int(flat.min()) if len(flat) else 0
     return flat - lo, lo
-
-
-def fresh_state(lay: Layout) -> np.ndarray:
-    """The flat swept map of a fresh episode on ``lay``: working cells unswept, the rest not working (int8)."""
-    return np.where(lay.working, UNSWEPT, NOT_WORKING).astype(np.int8).ravel()
 
 
 def lower_bound_steps(target: int, swept: int, max_gain: int, n_robots: int = 1) -> int:
@@ -235,6 +235,9 @@ class Field:
         self.heading = [cfg.start_heading] * n_robots
         self.swept = 0
         self.shared_cells = 0
+        self.layout_seed = CUSTOM_LAYOUT
+        """The seed of the episode's layout (``info["layout_seed"]``; CUSTOM_LAYOUT for a custom map)."""
+        self.family = layout_family(cfg)
         self.listeners: list = []
         """Objects with ``swept(cells)``, told of every cell swept (the egocentric maps)."""
 
@@ -250,7 +253,7 @@ class Field:
     def _derive(self) -> None:
         """What follows from the layout and the configuration (rebuilt, not pickled)."""
         lay = self.layout
-        self.template = fresh_state(lay)
+        self.template = lay.fresh_state
         self.body = body_for(self.config, lay.stride)
         self.ncells = self.template.shape[0]
         self.reach = lay.reach.ravel()
@@ -473,4 +476,6 @@ class Field:
             "distances": np.array(reading.distances),
             "collided": collided,
             "lower_bound_steps": lower,
+            "layout_seed": self.layout_seed,
+            "layout_family": self.family,
         }

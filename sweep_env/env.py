@@ -11,7 +11,7 @@ from gymnasium import spaces
 from sweep_env import observations, render
 from sweep_env.config import SweepConfig
 from sweep_env.dynamics import Field, lower_bound_steps
-from sweep_env.layout import Layout, make_layout, pinned_layout
+from sweep_env.layout import Layout, episode_seed, pinned_layout, seeded_layout
 
 FORWARD, ROTATE_LEFT, ROTATE_RIGHT = 0, 1, 2
 ACTION_NAMES = ("forward", "rotate_left", "rotate_right")
@@ -45,20 +45,24 @@ class SweepFieldEnv(gym.Env):
         self.ego = observations.EgoMaps(cfg) if cfg.obs_mode == "egocentric" else None
         if self.ego is not None:
             self.field.listeners.append(self.ego)
-        self.layout: Layout | None = pinned_layout(cfg)
-        if self.layout is not None:
-            self._set_layout(self.layout)
+        self.pinned: Layout | None = pinned_layout(cfg)
+        self.layout: Layout | None = self.pinned
+        if self.pinned is not None:
+            self.field.set_layout(self.pinned)
         self._screen = render.Screen(render_mode, cfg.render_fps)  # opens a window only when shown
         self._started = False
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[int, dict[str, Any]]:
+        """Start an episode; ``options={"layout_seed": k}`` chooses its layout (an unpinned env only)."""
         super().reset(seed=seed)
-        if options:
-            raise ValueError(f"reset options are not supported, got {sorted(options)}")
         cfg = self.config
-        if cfg.layout_seed is None and cfg.obstacle_grid is None:  # not pinned: a new layout every reset
-            self._set_layout(make_layout(cfg, self.np_random))
+        layout_seed = episode_seed(cfg, self.np_random, options)
+        lay = self.pinned or seeded_layout(cfg, layout_seed)
+        if lay is not self.layout:
+            self.layout = lay
+            self.field.set_layout(lay)
+        self.field.layout_seed = layout_seed
         f = self.field
         row, col = self.layout.start
         if self.ego is not None:
@@ -127,10 +131,6 @@ class SweepFieldEnv(gym.Env):
         return self.field.front_swept(0)
 
     # ------------------------------------------------------------- internals
-    def _set_layout(self, lay: Layout) -> None:
-        self.layout = lay
-        self.field.set_layout(lay)
-
     def _observe(self, gain: int, gain_max: int, collided: bool) -> tuple[Any, dict[str, Any]]:
         f = self.field
         reading = f.observe(0, self.np_random)

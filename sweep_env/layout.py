@@ -3,13 +3,26 @@
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
+from typing import Any
 
 import numpy as np
 
 from sweep_env import geometry
-from sweep_env.config import SweepConfig
+from sweep_env.config import TRAIN_SEEDS, SweepConfig
 
 OBSTACLE_PLACEMENT_TRIES = 100  # per obstacle, before the request is declared impossible
+
+# Values of the per-cell sweep state array.
+NOT_WORKING, UNSWEPT, SWEPT = 0, 1, 2
+
+TEST_LAYOUT_SEEDS: tuple[int, ...] = tuple(range(TRAIN_SEEDS, TRAIN_SEEDS + 100))
+"""The test split: 100 fixed layout seeds, 2**31 to 2**31 + 99, the same for every layout family. The train split,
+which an unpinned env draws from by default, is the seeds [0, 2**31): the two never meet. The compare protocol's
+and the reproduction's trial fields (layout seeds 0-9) lie in the train split, as in the paper, which learns and
+is measured in one field."""
+CUSTOM_LAYOUT = -1
+"""``info["layout_seed"]`` of a custom map (``layout=``), which has no seed."""
 
 Rect = tuple[int, int, int, int]  # x0, y0, width, height in field cells
 
@@ -190,6 +203,15 @@ class Layout:
         self.band_steps = self._rays(~cfree, e)
         # The centre-ray reading (sensor_model="ray"): steps to the first obstacle cell on the centre line.
         self.sensor_steps = self.band_steps if cfg.sensor_model == "band" else self._rays(blocked, pad - 1)
+        # The flat swept map of a fresh episode: working cells unswept, the rest not working.
+        self.fresh_state = np.where(self.working, UNSWEPT, NOT_WORKING).astype(np.int8).ravel()
+        self.fresh_state.flags.writeable = False
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the layout's arrays (what a cached layout costs)."""
+        arrays = {id(a): a for a in vars(self).values() if isinstance(a, np.ndarray)}
+        return sum(a.nbytes for a in arrays.values())
 
     def __reduce__(self) -> tuple:
         """Pickled as its obstacles (packed bits), rectangles and configuration; the tables are rebuilt (~10 ms),
@@ -260,12 +282,103 @@ def goal_cells(goal: float, working_area: int) -> int:
 
 def pinned_layout(cfg: SweepConfig) -> Layout | None:
     """The layout an env keeps for its life: the custom map, or the one ``layout_seed`` draws (the paper's
-    protocol: learn in one field); None when every reset draws a new one from the env's generator."""
+    protocol: learn in one field); None when every reset draws one (:func:`draw_layout_seed`)."""
     if cfg.obstacle_grid is not None:
         return make_layout(cfg, None)
     if cfg.layout_seed is not None:
-        return make_layout(cfg, np.random.default_rng(cfg.layout_seed))
+        return seeded_layout(cfg, cfg.layout_seed)
     return None
+
+
+def draw_layout_seed(cfg: SweepConfig, rng: np.random.Generator) -> int:
+    """The layout seed of an unpinned env's next episode: uniform over ``cfg.layout_pool`` if set, else over the
+    ``layout_split`` (train: [0, 2**31); test: :data:`TEST_LAYOUT_SEEDS`)."""
+    pool = cfg.layout_pool if cfg.layout_pool is not None else TEST_LAYOUT_SEEDS if cfg.layout_split == "test" else None
+    if pool is None:
+        return int(rng.integers(TRAIN_SEEDS))
+    return int(pool[int(rng.integers(len(pool)))])
+
+
+def reset_layout_seed(cfg: SweepConfig, options: dict[str, Any] | None, allowed: tuple[str, ...] = ()) -> int | None:
+    """The layout seed that ``reset(options=...)`` asks for (``{"layout_seed": k}``), or None; bad options raise
+    ValueError naming them. Keys in ``allowed`` are passed over (PettingZoo's API test sends one)."""
+    if not options:
+        return None
+    unknown = sorted(k for k in options if k != "layout_seed" and k not in allowed)
+    if unknown:
+        raise ValueError(f"reset options: unknown key(s) {unknown}; the env takes {{'layout_seed': int}}")
+    if "layout_seed" not in options:
+        return None
+    if cfg.obstacle_grid is not None or cfg.layout_seed is not None:
+        raise ValueError("reset options: layout_seed chooses the layout of an unpinned env, but this env is pinned")
+    from sweep_env.config import MAX_LAYOUT_SEED, check_int
+
+    return check_int("reset options: layout_seed", options["layout_seed"], 0, MAX_LAYOUT_SEED)
+
+
+def layout_family(cfg: SweepConfig) -> str:
+    """``info["layout_family"]``: "custom" for a custom map, else the family of the random layouts ("rects")."""
+    return "custom" if cfg.obstacle_grid is not None else "rects"
+
+
+def episode_seed(
+    cfg: SweepConfig, rng: np.random.Generator, options: dict[str, Any] | None = None, allowed: tuple[str, ...] = ()
+) -> int:
+    """The layout seed of an episode: the pinned one (CUSTOM_LAYOUT for a custom map), the one ``options`` asks
+    for, or one drawn from ``rng`` (:func:`draw_layout_seed`). One rule for the single, vector and team envs;
+    the layout itself is then the pinned one or :func:`seeded_layout`."""
+    asked = reset_layout_seed(cfg, options, allowed)
+    if cfg.obstacle_grid is not None:
+        return CUSTOM_LAYOUT
+    if cfg.layout_seed is not None:
+        return cfg.layout_seed
+    return draw_layout_seed(cfg, rng) if asked is None else asked
+
+
+class _LayoutCache:
+    """Layouts already built, by (configuration, seed), least recently used dropped first past ``max_bytes``."""
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes, self.bytes = max_bytes, 0
+        self.items: OrderedDict[tuple[tuple, int], Layout] = OrderedDict()
+
+    def get(self, cfg: SweepConfig, seed: int) -> Layout:
+        key = (_layout_fields(cfg), seed)
+        lay = self.items.get(key)
+        if lay is not None:
+            self.items.move_to_end(key)
+            return lay
+        lay = make_layout(cfg, np.random.default_rng(seed))
+        self.items[key] = lay
+        self.bytes += lay.nbytes
+        while self.bytes > self.max_bytes and len(self.items) > 1:
+            _, old = self.items.popitem(last=False)
+            self.bytes -= old.nbytes
+        return lay
+
+
+def _layout_fields(cfg: SweepConfig) -> tuple:
+    """The keywords a seeded layout depends on (its obstacles, tables and goal check): its cache key."""
+    return (
+        cfg.field_size,
+        cfg.n_obstacles,
+        cfg.obstacle_size,
+        cfg.robot_radius,
+        cfg.step_length,
+        cfg.sensor_model,
+        cfg.coverage_goal,
+        cfg.max_layout_attempts,
+        cfg.min_working_fraction,
+    )
+
+
+LAYOUT_CACHE = _LayoutCache(256 << 20)
+"""The process's layout cache: 256 MiB of tables (73 default layouts); set ``LAYOUT_CACHE.max_bytes`` for more."""
+
+
+def seeded_layout(cfg: SweepConfig, seed: int) -> Layout:
+    """The layout that ``seed`` draws for ``cfg``, built once per process (:data:`LAYOUT_CACHE`)."""
+    return LAYOUT_CACHE.get(cfg, seed)
 
 
 def make_layout(cfg: SweepConfig, rng: np.random.Generator | None) -> Layout:

@@ -35,7 +35,7 @@ from pettingzoo import ParallelEnv
 from sweep_env import geometry, observations, render
 from sweep_env.config import SweepConfig, check_int
 from sweep_env.dynamics import SWEPT, Field, lower_bound_steps
-from sweep_env.layout import Layout, LayoutError, make_layout, pinned_layout
+from sweep_env.layout import Layout, LayoutError, episode_seed, pinned_layout, seeded_layout
 
 MAX_CYCLES = 100_000  # team steps, as SweepField-v0's time limit
 MAX_ROBOTS = 16
@@ -63,9 +63,10 @@ class SweepFieldParallelEnv(ParallelEnv):
         self.egos = [observations.EgoMaps(cfg) for _ in range(self.n_robots)] if cfg.obs_mode == "egocentric" else []
         self.field.listeners.extend(self.egos)
         self.np_random, _ = seeding.np_random(None)
-        self.layout: Layout | None = pinned_layout(cfg)
-        if self.layout is not None:
-            self._set_layout(self.layout)
+        self.pinned: Layout | None = pinned_layout(cfg)
+        self.layout: Layout | None = self.pinned
+        if self.pinned is not None:
+            self.field.set_layout(self.pinned)
         self._screen = render.Screen(render_mode, cfg.render_fps)  # opens a window only when shown
         self.steps = 0
 
@@ -84,12 +85,17 @@ class SweepFieldParallelEnv(ParallelEnv):
 
     # ------------------------------------------------------------------ API
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
-        """Start an episode. ``options`` are accepted (PettingZoo's API test passes some) and not used."""
+        """Start an episode; ``options={"layout_seed": k}`` chooses its layout (an unpinned env only). Other keys
+        are passed over: PettingZoo's API test sends ``{"options": 1}``."""
         if seed is not None:
             self.np_random, _ = seeding.np_random(seed)
         cfg = self.config
-        if cfg.layout_seed is None and cfg.obstacle_grid is None:  # not pinned: a new layout every reset
-            self._set_layout(make_layout(cfg, self.np_random))
+        layout_seed = episode_seed(cfg, self.np_random, options, allowed=tuple(options or ()))
+        lay = self.pinned or seeded_layout(cfg, layout_seed)
+        if lay is not self.layout:
+            self.layout = lay
+            self.field.set_layout(lay)
+        self.field.layout_seed = layout_seed
         f = self.field
         for ego in self.egos:
             ego.reset(self.layout, f.body)
@@ -163,10 +169,6 @@ class SweepFieldParallelEnv(ParallelEnv):
         return f.shared_cells / f.swept if f.swept else 0.0
 
     # ------------------------------------------------------------- internals
-    def _set_layout(self, lay: Layout) -> None:
-        self.layout = lay
-        self.field.set_layout(lay)
-
     def _start_poses(self) -> list[tuple[int, int, int]]:
         """Robot 0 at the centre; the others on rings around it, spread from a random angle (module docstring)."""
         lay, cfg = self.layout, self.config

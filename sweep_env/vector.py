@@ -9,8 +9,10 @@ autoresets (``AutoresetMode.NEXT_STEP``: the step after an episode ends resets t
 action). Noise draws and the egocentric maps go env by env, from each env's own generator, in the single
 env's order.
 
-Memory: with a pinned layout (``layout_seed`` or ``layout``) every env reads one layout's tables; with a new
-layout per episode each env holds its own (about 3.5 MB for the default field).
+Memory: with a pinned layout (``layout_seed`` or ``layout``) every env reads one layout's tables. Unpinned,
+the tables live in N slots (about 3.5 MB each for the default field); envs on the same layout share a slot,
+and a slot keeps its layout until it is needed for another, so resetting over a set of at most N cached
+layouts copies nothing.
 
 Copies (``pickle``, ``copy.deepcopy``) are exact and small: the tables and every array view are rebuilt, the
 swept map goes as one bit per cell (:meth:`SweepFieldVectorEnv.__getstate__`).
@@ -32,15 +34,14 @@ from sweep_env.dynamics import (
     SWEPT,
     UNSWEPT,
     body_for,
-    fresh_state,
     lower_bound_steps,
     noisy_destination,
     noisy_path_end,
 )
-from sweep_env.layout import Layout, goal_cells, make_layout, pinned_layout
+from sweep_env.layout import Layout, episode_seed, goal_cells, layout_family, pinned_layout, seeded_layout
 
 # What a copy keeps besides the configuration: the per-env dynamic state (the swept map goes apart, as bits).
-_DYNAMIC = ("cell", "pos", "heading", "swept", "target", "area", "lower", "steps")
+_DYNAMIC = ("cell", "pos", "heading", "layout_seed", "swept", "target", "area", "lower", "steps")
 
 
 class SweepFieldVectorEnv(VectorEnv):
@@ -85,21 +86,30 @@ class SweepFieldVectorEnv(VectorEnv):
         self.base = np.arange(n, dtype=np.int64) * nc
         # The layout tables, flat: env i's entry for index j is table[base_i + j], base_i = 0 when one layout
         # serves every env (pinned), i times the table's size when each env has its own.
-        envs = np.arange(n, dtype=np.int64)
         if self.pinned is not None:
             self.reach = lay.reach.ravel()
             self.sensor = lay.sensor_steps.ravel()
             self.band = lay.band_steps.ravel()
             self.reach_base = self.table_base = np.zeros(n, dtype=np.int64)
-        else:
+        else:  # N slots of tables; env i reads slot env_slot[i]
             self.reach = np.zeros(n * nc, dtype=bool)
             self.sensor = np.zeros(n * 8 * nc, dtype=np.int16)
             self.band = self.sensor if cfg.sensor_model == "band" else np.zeros(n * 8 * nc, dtype=np.int16)
-            self.reach_base, self.table_base = envs * nc, envs * 8 * nc
+            self.reach_base, self.table_base = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+            self.slot_layout: list[Layout | None] = [None] * n
+            self.slot_of: dict[int, int] = {}  # layout seed -> the slot holding its tables
+            self.slot_seed = [0] * n
+            self.slot_users = np.zeros(n, dtype=np.int64)
+            self.slot_used = np.full(n, -1, dtype=np.int64)  # when each slot was last taken (LRU among free ones)
+            self.env_slot = np.full(n, -1, dtype=np.int64)
+            self._clock = 0
         self.cell = np.zeros(n, dtype=np.int64)
         self.pos = np.zeros((n, 2))  # (x, y) px; x and y are views of its columns
         self.x, self.y = self.pos[:, 0], self.pos[:, 1]
         self.heading = np.zeros(n, dtype=np.int64)
+        self.layout_seed = np.zeros(n, dtype=np.int64)
+        self.family = np.full(n, layout_family(cfg), dtype=object)
+        self.family.flags.writeable = False  # one array serves every info
         self.swept = np.zeros(n, dtype=np.int64)
         self.target = np.zeros(n, dtype=np.int64)
         self.area = np.zeros(n, dtype=np.int64)
@@ -161,27 +171,52 @@ class SweepFieldVectorEnv(VectorEnv):
             swept = np.unpackbits(bits, axis=1, count=self.ncells).astype(bool)
             for i, lay in enumerate(self.layouts):
                 self._set_layout(i, lay)
-                np.copyto(self.state[i], np.where(swept[i], SWEPT, fresh_state(lay)))
+                np.copyto(self.state[i], np.where(swept[i], SWEPT, lay.fresh_state))
 
     def _set_layout(self, i: int, lay: Layout) -> None:
         self.layouts[i] = lay
         if self.pinned is None:
-            nc = self.ncells
-            self.reach[i * nc : (i + 1) * nc] = lay.reach.ravel()
-            self.sensor[8 * i * nc : 8 * (i + 1) * nc] = lay.sensor_steps.ravel()
-            if self.band is not self.sensor:
-                self.band[8 * i * nc : 8 * (i + 1) * nc] = lay.band_steps.ravel()
+            self._take_slot(i, lay)
         self.area[i] = lay.working_area
         self.target[i] = goal_cells(self.config.coverage_goal, lay.working_area)
 
-    def _reset_env(self, i: int) -> None:
-        """Episode start of env i, as SweepFieldEnv.reset does it (a new layout unless pinned)."""
+    def _take_slot(self, i: int, lay: Layout) -> None:
+        """Point env i at a slot holding ``lay``'s tables: the one that holds it already, or the free slot
+        used longest ago, filled with them."""
+        old = int(self.env_slot[i])
+        if old >= 0:
+            self.slot_users[old] -= 1
+        seed = int(self.layout_seed[i])
+        slot = self.slot_of.get(seed, -1)
+        if slot < 0 or self.slot_layout[slot] is not lay:
+            free = np.flatnonzero(self.slot_users == 0)  # never empty: N slots, N - 1 other envs
+            slot = int(free[np.argmin(self.slot_used[free])])
+            if self.slot_layout[slot] is not None:
+                del self.slot_of[self.slot_seed[slot]]
+            nc = self.ncells
+            self.reach[slot * nc : (slot + 1) * nc] = lay.reach.ravel()
+            self.sensor[8 * slot * nc : 8 * (slot + 1) * nc] = lay.sensor_steps.ravel()
+            if self.band is not self.sensor:
+                self.band[8 * slot * nc : 8 * (slot + 1) * nc] = lay.band_steps.ravel()
+            self.slot_layout[slot], self.slot_seed[slot], self.slot_of[seed] = lay, seed, slot
+        self._clock += 1
+        self.slot_users[slot] += 1
+        self.slot_used[slot] = self._clock
+        self.env_slot[i] = slot
+        self.reach_base[i], self.table_base[i] = slot * self.ncells, slot * 8 * self.ncells
+
+    def _reset_env(self, i: int, options: dict[str, Any] | None = None) -> None:
+        """Episode start of env i, as SweepFieldEnv.reset does it (its layout by :func:`episode_layout`)."""
         cfg = self.config
-        lay = self.pinned or make_layout(cfg, self._rngs[i])
+        layout_seed = episode_seed(cfg, self._rngs[i], options)
+        slot = self.slot_of.get(layout_seed, -1) if self.pinned is None and self._allocated else -1
+        # A layout a slot holds is taken from there: the process's cache may have dropped it since.
+        lay = self.pinned or (self.slot_layout[slot] if slot >= 0 else seeded_layout(cfg, layout_seed))
         if not self._allocated:
             self._allocate(lay)
+        self.layout_seed[i] = layout_seed
         self._set_layout(i, lay)
-        np.copyto(self.state[i], fresh_state(lay))
+        np.copyto(self.state[i], lay.fresh_state)
         row, col = lay.start
         self.cell[i] = lay.flat(row, col)
         self.x[i], self.y[i] = col - lay.pad + 0.5, row - lay.pad + 0.5
@@ -197,17 +232,23 @@ class SweepFieldVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
-        if options:
-            raise ValueError(f"reset options are not supported, got {sorted(options)}")
+        """Reset every env. ``seed``: an int (env i gets seed + i), None, or a list of N; ``options``:
+        ``{"layout_seed": k}`` for every env, or a list of N seeds (None: drawn as usual), unpinned envs only."""
         n = self.num_envs
         seeds = [None] * n if seed is None else [seed + i for i in range(n)] if isinstance(seed, int) else seed
         if len(seeds) != n:
             raise ValueError(f"seed must be an int, None or a list of {n} seeds, got {seed!r}")
+        per_env: list[dict[str, Any] | None] = [options] * n
+        if options and "layout_seed" in options and not isinstance(options["layout_seed"], int | np.integer):
+            asked = options["layout_seed"]
+            if isinstance(asked, str | bytes) or not hasattr(asked, "__len__") or len(asked) != n:
+                raise ValueError(f"reset options: layout_seed must be an int or a sequence of {n}, got {asked!r}")
+            per_env = [{**options, "layout_seed": k} if k is not None else None for k in asked]
         for i, s in enumerate(seeds):
             if s is not None:
                 self._rngs[i] = seeding.np_random(s)[0]
         for i in range(n):
-            self._reset_env(i)
+            self._reset_env(i, per_env[i])
         self._autoreset[:] = False
         zero = np.zeros(n, dtype=np.int64)
         return self._observe(zero, self.gain_max[self.heading], np.zeros(n, dtype=bool))
@@ -355,6 +396,8 @@ class SweepFieldVectorEnv(VectorEnv):
             "distances": d,
             "collided": collided,
             "lower_bound_steps": self.lower.copy(),
+            "layout_seed": self.layout_seed.copy(),
+            "layout_family": self.family,
         }
         # Gymnasium's vector infos: every key with its "_key" mask of the envs that have it (all of them here).
         info: dict[str, Any] = {}

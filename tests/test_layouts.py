@@ -1,0 +1,130 @@
+"""Layouts as sets: the train and test splits, seed lists, a layout chosen per episode, its id in info, the cache."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import data_equivalence
+
+import sweep_env
+from sweep_env import TEST_LAYOUT_SEEDS, SweepFieldEnv
+from sweep_env.config import TRAIN_SEEDS
+from sweep_env.layout import CUSTOM_LAYOUT, LAYOUT_CACHE, _LayoutCache, seeded_layout
+from sweep_env.vector import SweepFieldVectorEnv
+
+TINY = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25)}
+
+
+def test_the_splits_never_meet_and_the_test_split_is_fixed():
+    assert len(TEST_LAYOUT_SEEDS) >= 100 and len(set(TEST_LAYOUT_SEEDS)) == len(TEST_LAYOUT_SEEDS)
+    assert min(TEST_LAYOUT_SEEDS) >= TRAIN_SEEDS  # the train split is [0, 2**31)
+    assert TEST_LAYOUT_SEEDS[:3] == (2**31, 2**31 + 1, 2**31 + 2)
+    train, test = SweepFieldEnv(**TINY), SweepFieldEnv(layout_split="test", **TINY)
+    drawn_train = {train.reset(seed=s)[1]["layout_seed"] for s in range(60)}
+    drawn_test = {test.reset(seed=s)[1]["layout_seed"] for s in range(60)}
+    assert all(0 <= k < TRAIN_SEEDS for k in drawn_train) and len(drawn_train) == 60
+    assert drawn_test <= set(TEST_LAYOUT_SEEDS) and len(drawn_test) > 30
+    assert not set(range(10)) & drawn_train  # the trial fields 0-9 are not drawn by chance
+
+
+def test_the_same_layout_seed_gives_the_same_layout_everywhere():
+    pinned = SweepFieldEnv(layout_seed=42, **TINY)
+    free = SweepFieldEnv(**TINY)
+    _, info = free.reset(seed=0, options={"layout_seed": 42})
+    _, pinfo = pinned.reset(seed=7)
+    assert info["layout_seed"] == pinfo["layout_seed"] == 42 and info["layout_family"] == "rects"
+    assert (free.layout.obstacles == pinned.layout.obstacles).all()
+    assert free.layout is pinned.layout  # built once: the cache
+    # And again after other layouts.
+    free.reset(seed=1)
+    free.reset(options={"layout_seed": 42})
+    assert (free.layout.obstacles == pinned.layout.obstacles).all()
+
+
+def test_reset_seeds_give_the_same_layouts_bit_for_bit():
+    a, b = SweepFieldEnv(**TINY), SweepFieldEnv(**TINY)
+    for s in range(5):
+        assert data_equivalence(a.reset(seed=s), b.reset(seed=s), exact=True)
+    assert data_equivalence(a.reset(), b.reset(), exact=True)  # the next draw of the same generator
+
+
+def test_a_seed_list_and_procgen_ranges():
+    env = SweepFieldEnv(layout_seeds=[5, 9, 11], **TINY)
+    seen = [env.reset(seed=s)[1]["layout_seed"] for s in range(40)]
+    assert set(seen) == {5, 9, 11}
+    env = SweepFieldEnv(num_layouts=4, start_layout=100, **TINY)
+    assert env.config.layout_pool == range(100, 104)
+    assert {env.reset(seed=s)[1]["layout_seed"] for s in range(40)} == {100, 101, 102, 103}
+
+
+def test_info_carries_the_layout_on_every_step_in_every_env():
+    env = SweepFieldEnv(layout_seeds=[3, 4], **TINY)
+    _, info = env.reset(seed=0)
+    k = info["layout_seed"]
+    for a in np.random.default_rng(0).integers(0, 3, 20):
+        assert env.step(int(a))[-1]["layout_seed"] == k
+    custom = SweepFieldEnv(layout="\n".join(["." * 12] * 12))
+    _, info = custom.reset(seed=0)
+    assert info["layout_seed"] == CUSTOM_LAYOUT and info["layout_family"] == "custom"
+    envs = gym.make_vec("SweepField-v0", num_envs=3, **TINY)
+    _, info = envs.reset(seed=0, options={"layout_seed": [7, 8, 7]})
+    assert list(info["layout_seed"]) == [7, 8, 7] and list(info["layout_family"]) == ["rects"] * 3
+    *_, info = envs.step(np.zeros(3, dtype=np.int64))
+    assert list(info["layout_seed"]) == [7, 8, 7]
+    pytest.importorskip("pettingzoo")
+    team = sweep_env.parallel_env(2, **TINY)
+    _, infos = team.reset(seed=0, options={"layout_seed": 13})
+    assert all(i["layout_seed"] == 13 for i in infos.values())
+    _, _, _, _, infos = team.step({a: 1 for a in team.agents})
+    assert all(i["layout_seed"] == 13 for i in infos.values())
+
+
+def test_a_vector_env_over_a_seed_list_equals_single_envs_and_copies_no_tables():
+    kwargs = {**TINY, "layout_seeds": (3, 5, 7), "max_episode_steps": 40}
+    sync = gym.make_vec("SweepField-v0", num_envs=4, vectorization_mode="sync", **kwargs)
+    native = gym.make_vec("SweepField-v0", num_envs=4, **kwargs)
+    assert data_equivalence(sync.reset(seed=0), native.reset(seed=0), exact=True)
+    env = native.unwrapped
+    rng = np.random.default_rng(0)
+    for t in range(400):
+        a = rng.integers(0, 3, 4)
+        assert data_equivalence(sync.step(a), native.step(a), exact=True), t
+        if t == 100:  # by now every layout of the set has been used and holds a slot
+            held = dict(env.slot_of)
+            assert len(held) == 3
+    assert env.slot_of == held  # resets over the set found their tables in place
+
+
+def test_reset_options_are_checked():
+    with pytest.raises(ValueError, match="unknown key"):
+        SweepFieldEnv(**TINY).reset(options={"layout": 3})
+    with pytest.raises(ValueError, match="pinned"):
+        SweepFieldEnv(layout_seed=1, **TINY).reset(options={"layout_seed": 3})
+    with pytest.raises(ValueError, match="layout_seed must be an integer"):
+        SweepFieldEnv(**TINY).reset(options={"layout_seed": -1})
+    with pytest.raises(ValueError, match="a sequence of 2"):
+        SweepFieldVectorEnv(num_envs=2, **TINY).reset(options={"layout_seed": [1, 2, 3]})
+    for bad, msg in [
+        ({"layout_seeds": []}, "non-empty"),
+        ({"layout_seeds": [1, -2]}, r"layout_seeds\[1\]"),
+        ({"num_layouts": 0}, "num_layouts"),
+        ({"start_layout": 5}, "start_layout needs num_layouts"),
+        ({"layout_split": "val"}, "layout_split"),
+        ({"layout_seed": 1, "layout_seeds": [2]}, "cannot be combined"),
+        ({"layout_seeds": [1], "layout_split": "test"}, "leave it out"),
+    ]:
+        with pytest.raises(ValueError, match=msg):
+            SweepFieldEnv(**TINY, **bad)
+
+
+def test_the_cache_is_bounded_and_least_recently_used_first_out():
+    cfg = sweep_env.SweepConfig(**TINY)
+    one = seeded_layout(cfg, 1).nbytes
+    cache = _LayoutCache(int(2.5 * one))
+    a, b = cache.get(cfg, 1), cache.get(cfg, 2)
+    assert cache.get(cfg, 1) is a  # 1 is now the most recent
+    cache.get(cfg, 3)  # over budget: 2 goes
+    assert len(cache.items) == 2 and cache.bytes <= cache.max_bytes
+    assert cache.get(cfg, 1) is a and cache.get(cfg, 2) is not b
+    assert LAYOUT_CACHE.bytes <= LAYOUT_CACHE.max_bytes
