@@ -72,7 +72,7 @@ for _id, (_kwargs, _limit) in PRESETS.items():
             entry_point="sweep_env.env:SweepFieldEnv",
             vector_entry_point="sweep_env.vector:SweepFieldVectorEnv",
             max_episode_steps=_limit,
-            kwargs=dict(_kwargs),
+            kwargs={**_kwargs, "preset": dict(_kwargs)} if _kwargs else {},
         )
 
 __all__ = [

@@ -235,3 +235,20 @@ ENV_KEYWORDS: tuple[str, ...] = (*(f.name for f in fields(SweepConfig) if f.init
 
 def _config(kwargs: dict[str, Any]) -> SweepConfig:
     return SweepConfig(**kwargs)
+
+
+RANDOM_LAYOUT_KEYWORDS = ("field_size", "n_obstacles", "obstacle_size")
+"""The keywords of random layouts, which a custom ``layout`` replaces."""
+
+
+def config_from(kwargs: dict[str, Any]) -> SweepConfig:
+    """The SweepConfig of an env's keywords. ``preset``, set by a preset id (:data:`sweep_env.PRESETS`), holds the
+    keywords the preset gave: a custom ``layout`` replaces its random-layout ones (those still at the preset's
+    values), so every keyword applies on top of a preset."""
+    kwargs = dict(kwargs)
+    preset = kwargs.pop("preset", None) or {}
+    if kwargs.get("layout") is not None:
+        for k in RANDOM_LAYOUT_KEYWORDS:
+            if k in preset and k in kwargs and kwargs[k] == preset[k]:
+                del kwargs[k]
+    return SweepConfig(**kwargs)

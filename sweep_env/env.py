@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sweep_env import observations, render
-from sweep_env.config import SweepConfig
+from sweep_env.config import config_from
 from sweep_env.dynamics import Field, lower_bound_steps
 from sweep_env.layout import Layout, episode_seed, pinned_layout, seeded_layout
 
@@ -36,7 +36,7 @@ class SweepFieldEnv(gym.Env):
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        self.config = cfg = SweepConfig(**kwargs)
+        self.config = cfg = config_from(kwargs)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": cfg.render_fps}
         self.observation_space = observations.observation_space(cfg)
@@ -98,6 +98,18 @@ class SweepFieldEnv(gym.Env):
 
     def close(self) -> None:
         self._screen.close()
+
+    def get_keys_to_action(self) -> dict[tuple[int, ...], int]:
+        """Keyboard play's key map (``gymnasium.utils.play``, examples/play.py): up arrow or W forward, left arrow
+        or A rotate left, right arrow or D rotate right."""
+        import os
+
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+        import pygame
+
+        keys = {FORWARD: (pygame.K_UP, pygame.K_w), ROTATE_LEFT: (pygame.K_LEFT, pygame.K_a)}
+        keys[ROTATE_RIGHT] = (pygame.K_RIGHT, pygame.K_d)
+        return {(k,): action for action, ks in keys.items() for k in ks}
 
     # ----------------------------------------------------------- properties
     @property

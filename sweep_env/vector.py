@@ -29,7 +29,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sweep_env import observations, sensors
-from sweep_env.config import SweepConfig, check_int
+from sweep_env.config import check_int, config_from
 from sweep_env.dynamics import (
     SWEPT,
     UNSWEPT,
@@ -59,7 +59,7 @@ class SweepFieldVectorEnv(VectorEnv):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None for the vector env, got {render_mode!r}")
         self.render_mode = render_mode
-        self.config = cfg = SweepConfig(**kwargs)
+        self.config = cfg = config_from(kwargs)
         self.metadata = {**self.metadata, "render_fps": cfg.render_fps}
         self.single_observation_space = observations.observation_space(cfg)
         self.single_action_space = spaces.Discrete(3)
@@ -297,6 +297,56 @@ class SweepFieldVectorEnv(VectorEnv):
         obs, info = self._observe(gain, gain_max, collided)
         self._autoreset = terminated | truncated
         return obs, reward, terminated, truncated, info
+
+    # Gymnasium's vector API for sub-env attributes: what SweepFieldEnv would answer, env by env.
+    _PER_ENV = {
+        "np_random": lambda self, i: self._rngs[i],
+        "layout": lambda self, i: self.layouts[i],
+        "layout_seed": lambda self, i: int(self.layout_seed[i]),
+        "coverage": lambda self, i: float(self.swept[i] / self.area[i]),
+        "lower_bound_steps": lambda self, i: int(self.lower[i]),
+        "observation_space": lambda self, i: self.single_observation_space,
+        "action_space": lambda self, i: self.single_action_space,
+    }
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """The attribute ``name`` of each sub-env, as ``SyncVectorEnv.get_attr`` gives it: the per-env ones of
+        ``_PER_ENV`` (``np_random``, ``layout``, ``coverage``, ...), or a shared one (``config``, ``render_mode``,
+        ``metadata``, ``spec``) once per env."""
+        if name in self._PER_ENV:
+            if not self._allocated and name not in ("np_random", "observation_space", "action_space"):
+                raise RuntimeError(f"call reset() before get_attr({name!r})")
+            return tuple(self._PER_ENV[name](self, i) for i in range(self.num_envs))
+        if name in ("config", "render_mode", "metadata", "spec", "max_episode_steps"):
+            return (getattr(self, name),) * self.num_envs
+        raise AttributeError(
+            f"get_attr: sub-envs have no attribute {name!r} here; known: "
+            f"{', '.join(sorted([*self._PER_ENV, 'config', 'render_mode', 'metadata', 'spec', 'max_episode_steps']))}"
+        )
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Set ``np_random`` of each sub-env (a list of N generators, or one for all); everything else of a
+        sub-env follows from its frozen ``config`` and cannot be set."""
+        if name != "np_random":
+            raise AttributeError(f"set_attr: only 'np_random' can be set (the config is frozen), got {name!r}")
+        gens = list(values) if isinstance(values, list | tuple) else [values] * self.num_envs
+        if len(gens) != self.num_envs or not all(isinstance(g, np.random.Generator) for g in gens):
+            raise ValueError(
+                f"set_attr('np_random', ...) needs {self.num_envs} numpy Generators or one, got {values!r}"
+            )
+        self._rngs = gens
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Call method ``name`` of each sub-env, or get its attribute: ``render`` (the frames) and ``front_swept``
+        (S'_t of eq. 2 as the robot stands) are methods; other names are :meth:`get_attr`'s."""
+        if name == "render":
+            frames = self.render(*args, **kwargs)
+            return frames if frames is not None else (None,) * self.num_envs
+        if name == "front_swept":
+            if not self._allocated:
+                raise RuntimeError("call reset() before call('front_swept')")
+            return tuple(float(v) for v in self._front_swept())
+        return self.get_attr(name)
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         if self.render_mode is None:

@@ -1,0 +1,69 @@
+"""Gymnasium's vector API on the native vector env (get_attr, set_attr, call), and presets taking every keyword."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import data_equivalence
+
+import sweep_env  # noqa: F401  (registers the ids)
+
+TINY = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25)}
+ROOM = "\n".join(["." * 12] * 12)
+
+
+def test_get_attr_and_call_answer_as_sync_vector_env_does():
+    sync = gym.make_vec("SweepField-v0", num_envs=3, vectorization_mode="sync", render_mode="rgb_array", **TINY)
+    native = gym.make_vec("SweepField-v0", num_envs=3, render_mode="rgb_array", **TINY)
+    sync.reset(seed=0)
+    native.reset(seed=0)
+    for a in np.random.default_rng(0).integers(0, 3, (25, 3)):
+        sync.step(a)
+        native.step(a)
+    for name in ("coverage", "lower_bound_steps", "render_mode"):
+        assert native.get_attr(name) == sync.get_attr(name), name
+    assert [c.field_size for c in native.get_attr("config")] == [120] * 3
+    assert native.call("front_swept") == sync.call("front_swept")
+    assert data_equivalence(native.call("render"), sync.call("render"), exact=True)
+    assert [lay.obstacles.sum() for lay in native.get_attr("layout")] == [
+        lay.obstacles.sum() for lay in sync.get_attr("layout")
+    ]
+    with pytest.raises(AttributeError, match="known: "):
+        native.get_attr("speed")
+
+
+def test_set_attr_replaces_the_generators():
+    envs = gym.make_vec("SweepField-v0", num_envs=2, **TINY)
+    twin = gym.make_vec("SweepField-v0", num_envs=2, **TINY)
+    envs.set_attr("np_random", [np.random.default_rng(4), np.random.default_rng(5)])
+    assert data_equivalence(envs.reset(), twin.reset(seed=[4, 5]), exact=True)  # the same generators
+    with pytest.raises(AttributeError, match="only 'np_random'"):
+        envs.set_attr("theta", 0.5)
+    with pytest.raises(ValueError, match="needs 2 numpy Generators"):
+        envs.set_attr("np_random", [np.random.default_rng(0)])
+
+
+@pytest.mark.parametrize("env_id", ["SweepField-Small-v0", "SweepField-Noisy-v0", "SweepField-Features-v0"])
+def test_a_preset_takes_a_custom_map(env_id):
+    """`layout=` replaces the preset's random-obstacle keywords; the preset's others still apply."""
+    kwargs, _ = sweep_env.PRESETS[env_id]
+    env = gym.make(env_id, layout=ROOM)
+    cfg = env.unwrapped.config
+    assert cfg.field_size == 120 and cfg.obstacle_grid is not None
+    assert all(
+        getattr(cfg, k) == v for k, v in kwargs.items() if k not in ("field_size", "n_obstacles", "obstacle_size")
+    )
+    env.reset(seed=0)
+    vec = gym.make_vec(env_id, num_envs=2, layout=ROOM)
+    assert vec.unwrapped.config.field_size == 120
+    with pytest.raises(ValueError, match="cannot be combined with layout"):
+        gym.make(env_id, layout=ROOM, n_obstacles=3)  # a keyword the user set still contradicts the map
+
+
+def test_the_env_provides_a_key_map_for_keyboard_play():
+    keys = gym.make("SweepField-v0").unwrapped.get_keys_to_action()
+    assert sorted(set(keys.values())) == [0, 1, 2] and all(len(k) == 1 for k in keys)
+    import pygame
+
+    assert keys[(pygame.K_UP,)] == 0 and keys[(pygame.K_a,)] == 1 and keys[(pygame.K_RIGHT,)] == 2
