@@ -40,6 +40,8 @@ from sweep_env.dynamics import (
 )
 from sweep_env.layout import Layout, episode_seed, goal_cells, layout_family, pinned_layout, seeded_layout
 
+ALL = slice(None)  # every env, as an index
+
 # What a copy keeps besides the configuration: the per-env dynamic state (the swept map goes apart, as bits).
 _DYNAMIC = ("cell", "pos", "heading", "layout_seed", "swept", "target", "area", "lower", "steps")
 
@@ -50,9 +52,18 @@ class SweepFieldVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(
-        self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None, **kwargs: Any
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **kwargs: Any,
     ) -> None:
         self.num_envs = n = check_int("num_envs", num_envs, 1, 1_000_000)
+        modes = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+        if autoreset_mode not in modes and autoreset_mode not in [m.value for m in modes]:
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP (AutoresetMode), got {autoreset_mode!r}")
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
         if max_episode_steps is not None:
             check_int("max_episode_steps", max_episode_steps, 1, 10**12)
         self.max_episode_steps = max_episode_steps
@@ -60,7 +71,7 @@ class SweepFieldVectorEnv(VectorEnv):
             raise ValueError(f"render_mode must be 'rgb_array' or None for the vector env, got {render_mode!r}")
         self.render_mode = render_mode
         self.config = cfg = config_from(kwargs)
-        self.metadata = {**self.metadata, "render_fps": cfg.render_fps}
+        self.metadata = {**self.metadata, "render_fps": cfg.render_fps, "autoreset_mode": self.autoreset_mode}
         self.single_observation_space = observations.observation_space(cfg)
         self.single_action_space = spaces.Discrete(3)
         self.observation_space = batch_space(self.single_observation_space, n)
@@ -295,8 +306,53 @@ class SweepFieldVectorEnv(VectorEnv):
                 gain_max[i] = self.gain_max[self.heading[i]]
             reward[reset] = 0.0
         obs, info = self._observe(gain, gain_max, collided)
-        self._autoreset = terminated | truncated
+        done = terminated | truncated
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            if done.any():
+                obs, info = self._reset_now(np.flatnonzero(done), obs, info)
+        else:
+            self._autoreset = done
         return obs, reward, terminated, truncated, info
+
+    def _reset_now(self, ids: np.ndarray, obs: Any, info: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+        """SAME_STEP autoreset: envs ``ids`` ended this step; their final observation and info go to
+        ``info["final_obs"]`` and ``info["final_info"]`` (as SyncVectorEnv puts them), then they reset."""
+        n = self.num_envs
+        final_obs = np.full(n, None, dtype=object)
+        for i in ids:
+            final_obs[i] = self._one_obs(obs, i)
+        final_info: dict[str, Any] = {}
+        for key, value in info.items():
+            if key.startswith("_"):
+                continue
+            part = np.full(n, None, dtype=object) if value.dtype == object else np.zeros_like(value)
+            part[ids] = value[ids]
+            mask = np.zeros(n, dtype=bool)
+            mask[ids] = True
+            final_info[key], final_info[f"_{key}"] = part, mask
+        for i in ids:
+            self._reset_env(int(i))
+        new_obs, new_info = self._observe(np.zeros(len(ids), np.int64), self.gain_max[self.heading[ids]], None, ids)
+        if isinstance(obs, dict):
+            for k in obs:
+                obs[k][ids] = new_obs[k]
+        else:
+            obs[ids] = new_obs
+        info = dict(info)
+        for key in new_info:
+            if not key.startswith("_"):
+                info[key] = info[key] if info[key].flags.writeable else info[key].copy()  # the shared family
+                info[key][ids] = new_info[key]
+        mask = np.zeros(n, dtype=bool)
+        mask[ids] = True
+        info.update(final_obs=final_obs, _final_obs=mask, final_info=final_info, _final_info=mask)
+        return obs, info
+
+    def _one_obs(self, obs: Any, i: int) -> Any:
+        """Env i's observation as the single env returns it (a Python int in the discrete mode)."""
+        if isinstance(obs, dict):
+            return {k: v[i].copy() for k, v in obs.items()}
+        return int(obs[i]) if self.config.obs_mode == "discrete" else obs[i].copy()
 
     # Gymnasium's vector API for sub-env attributes: what SweepFieldEnv would answer, env by env.
     _PER_ENV = {
@@ -356,10 +412,11 @@ class SweepFieldVectorEnv(VectorEnv):
         return tuple(draw_field(_FieldView(self, i), self.config) for i in range(self.num_envs))
 
     # ------------------------------------------------------------- internals
-    def _blocked(self, h: np.ndarray) -> np.ndarray:
-        """Field.blocked for every env facing ``h``: the body would touch an obstacle along the move."""
-        band = self.band[self.table_base + h * self.ncells + self.cell]
-        return (band <= self.move_cells[h]) | ~self.reach[self.reach_base + self.cell + self.move_flat[h]]
+    def _blocked(self, h: np.ndarray, idx: Any = ALL) -> np.ndarray:
+        """Field.blocked for the envs ``idx`` facing ``h``: the body would touch an obstacle along the move."""
+        cell = self.cell[idx]
+        band = self.band[self.table_base[idx] + h * self.ncells + cell]
+        return (band <= self.move_cells[h]) | ~self.reach[self.reach_base[idx] + cell + self.move_flat[h]]
 
     def _forward_noisy(self, fwd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forward moves under motion noise, env by env from each env's generator (Field.forward's rule)."""
@@ -389,18 +446,18 @@ class SweepFieldVectorEnv(VectorEnv):
                     self.egos[i].swept(where[k][fresh[k]] - self.base[i])
         return gain
 
-    def _sensor_steps(self) -> np.ndarray:
-        dirs = sensors.SENSOR_DIRS[self.heading]
-        return self.sensor[(self.table_base + self.cell)[:, None] + dirs * self.ncells]
+    def _sensor_steps(self, idx: Any = ALL) -> np.ndarray:
+        dirs = sensors.SENSOR_DIRS[self.heading[idx]]
+        return self.sensor[(self.table_base[idx] + self.cell[idx])[:, None] + dirs * self.ncells]
 
-    def _front_swept(self) -> np.ndarray:
-        """S'_t of every env, as Field.front_swept (1 for a blocked move)."""
-        h, cell, body = self.heading, self.cell, self.body
-        blocked = self._blocked(h)
+    def _front_swept(self, idx: Any = ALL) -> np.ndarray:
+        """S'_t of the envs ``idx``, as Field.front_swept (1 for a blocked move)."""
+        h, cell, body = self.heading[idx], self.cell[idx], self.body
+        blocked = self._blocked(h, idx)
         where = self.front[h]
-        where += (self.base + cell)[:, None]
+        where += (self.base[idx] + cell)[:, None]
         if body.strip_upto:
-            reach = self.band[self.table_base + h * self.ncells + cell].astype(np.int64)
+            reach = self.band[self.table_base[idx] + h * self.ncells + cell].astype(np.int64)
             count = self.strip_upto[h, np.minimum(self.strip_depth[h], reach - 1)]
             valid = self.front_cols[None, :] < count[:, None]
             # Clipped: past its kept part the strip can leave the array; those entries are masked out.
@@ -418,50 +475,59 @@ class SweepFieldVectorEnv(VectorEnv):
         fs[empty] = 1.0
         return fs
 
-    def _observe(self, gain: np.ndarray, gain_max: np.ndarray, collided: np.ndarray) -> tuple[Any, dict[str, Any]]:
-        cfg, n = self.config, self.num_envs
-        ks = self._sensor_steps()
-        d = sensors.distance(ks, self.dir_scale[self.heading], self.body.sensor_offset)
+    def _observe(
+        self, gain: np.ndarray, gain_max: np.ndarray, collided: np.ndarray | None, idx: Any = ALL
+    ) -> tuple[Any, dict[str, Any]]:
+        """The observations and infos of the envs ``idx`` (all by default); noise is drawn env by env from each
+        env's generator, in the single env's order."""
+        cfg = self.config
+        envs = range(self.num_envs) if isinstance(idx, slice) else [int(i) for i in idx]
+        n = len(envs)
+        heading = self.heading[idx]
+        ks = self._sensor_steps(idx)
+        d = sensors.distance(ks, self.dir_scale[heading], self.body.sensor_offset)
         if cfg.sensor_noise:
-            for i in range(n):
+            for j, i in enumerate(envs):
                 noise = self._rngs[i].normal(0.0, cfg.sensor_noise, size=3)
-                d[i] = [d[i, k] + float(noise[k]) for k in range(3)]
+                d[j] = [d[j, k] + float(noise[k]) for k in range(3)]
         rd = (d < cfg.close_range).astype(np.int64) + (d < cfg.far_range)
-        fs = self._front_swept()
+        fs = self._front_swept(idx)
         alpha = (fs >= cfg.theta).astype(np.int64)  # eq. (2)
         misread = np.zeros(n, dtype=bool)
         if cfg.swept_flip_prob:
-            for i in range(n):
-                misread[i] = self._rngs[i].random() < cfg.swept_flip_prob
+            for j, i in enumerate(envs):
+                misread[j] = self._rngs[i].random() < cfg.swept_flip_prob
             alpha ^= misread
         code = sensors.state_code(rd[:, 0], rd[:, 1], rd[:, 2], alpha)
         values = {
-            "coverage": self.swept / self.area,
-            "coverage_gain": gain / self.area,
+            "coverage": self.swept[idx] / self.area[idx],
+            "coverage_gain": gain / self.area[idx],
             "gain_cells": gain,
             "gain_max": gain_max,
             "front_swept": fs,
-            "position": self.pos.copy(),
-            "heading": self.heading.copy(),
+            "position": self.pos[idx].copy(),
+            "heading": heading.copy(),
             "distances": d,
-            "collided": collided,
-            "lower_bound_steps": self.lower.copy(),
-            "layout_seed": self.layout_seed.copy(),
-            "layout_family": self.family,
+            "collided": np.zeros(n, dtype=bool) if collided is None else collided,
+            "lower_bound_steps": self.lower[idx].copy(),
+            "layout_seed": self.layout_seed[idx].copy(),
+            "layout_family": self.family[idx],
         }
         # Gymnasium's vector infos: every key with its "_key" mask of the envs that have it (all of them here).
+        every = self._all[:n]
         info: dict[str, Any] = {}
         for key, value in values.items():
-            info[key], info[f"_{key}"] = value, self._all
+            info[key], info[f"_{key}"] = value, every
         if cfg.obs_mode == "discrete":
             return code, info
-        feats = observations.features(d, fs, misread, self.heading, alpha, cfg.far_range)
+        feats = observations.features(d, fs, misread, heading, alpha, cfg.far_range)
         if cfg.obs_mode == "features":
             return feats, info
         maps = np.empty((n, *self.single_observation_space["maps"].shape), dtype=np.uint8)
-        for i, ego in enumerate(self.egos):
-            steps = tuple(int(k) for k in ks[i])  # the noise-free steps read above
-            maps[i] = ego.observe(self.state[i], int(self.cell[i]), int(self.heading[i]), steps, d[i], misread[i])
+        for j, i in enumerate(envs):
+            steps = tuple(int(k) for k in ks[j])  # the noise-free steps read above
+            ego = self.egos[i]
+            maps[j] = ego.observe(self.state[i], int(self.cell[i]), int(heading[j]), steps, d[j], misread[j])
         return {"maps": maps, "features": feats}, info
 
     def sensor_row(self, i: int, h: int, cell: int) -> list[int]:

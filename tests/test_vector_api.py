@@ -67,3 +67,22 @@ def test_the_env_provides_a_key_map_for_keyboard_play():
     import pygame
 
     assert keys[(pygame.K_UP,)] == 0 and keys[(pygame.K_a,)] == 1 and keys[(pygame.K_RIGHT,)] == 2
+
+
+@pytest.mark.parametrize("mode", ["discrete", "features", "egocentric"])
+def test_same_step_autoreset_equals_sync_vector_env(mode):
+    """autoreset_mode=SAME_STEP: a done env resets in the same step, its final obs and info in the infos."""
+    same = gym.vector.AutoresetMode.SAME_STEP
+    kwargs = {"layout": ROOM, "coverage_goal": 0.4, "obs_mode": mode, "max_episode_steps": 90, "sensor_noise": 2.0}
+    sync = gym.make_vec("SweepField-v0", 3, vectorization_mode="sync", vector_kwargs={"autoreset_mode": same}, **kwargs)
+    native = gym.make_vec("SweepField-v0", 3, autoreset_mode=same, **kwargs)
+    assert native.metadata["autoreset_mode"] == same
+    assert data_equivalence(sync.reset(seed=0), native.reset(seed=0), exact=True)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for t in range(400):
+        a = rng.choice(3, size=3, p=[0.6, 0.2, 0.2])
+        out, out2 = sync.step(a), native.step(a)
+        assert data_equivalence(out, out2, exact=True), t
+        ends += int((out[2] | out[3]).sum())
+    assert ends >= 6
