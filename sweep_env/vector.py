@@ -155,7 +155,17 @@ class SweepFieldVectorEnv(VectorEnv):
 
     def __getstate__(self) -> dict[str, Any]:
         """The keywords, generators, layouts and per-env state; the swept map as bits. Views and tables go."""
-        keep = ("num_envs", "max_episode_steps", "render_mode", "config", "metadata", "_rngs", "pinned", "layouts")
+        keep = (
+            "num_envs",
+            "max_episode_steps",
+            "render_mode",
+            "autoreset_mode",
+            "config",
+            "metadata",
+            "_rngs",
+            "pinned",
+        )
+        keep += ("layouts",)
         state = {k: self.__dict__[k] for k in keep}
         state.update(_autoreset=self._autoreset.copy(), egos=self.egos, _allocated=self._allocated)
         if self._allocated:
