@@ -140,3 +140,97 @@ def seed_everything(seed: int) -> None:
     from stable_baselines3.common.utils import set_random_seed
 
     set_random_seed(seed)
+
+
+def _vec_env_base() -> type:
+    from stable_baselines3.common.vec_env import VecEnv
+
+    return VecEnv
+
+
+class SB3VecEnv(_vec_env_base()):
+    """The native ``SweepFieldVectorEnv`` as a Stable-Baselines3 ``VecEnv``, keeping its NumPy batching.
+
+    ``SB3VecEnv(gym.make_vec("SweepField-v0", num_envs=16, autoreset_mode=AutoresetMode.SAME_STEP))``, or
+    ``SB3VecEnv.make("SweepField-v0", 16, **keywords)``. SB3 wants a done env reset in the same step with its
+    last observation in ``infos[i]["terminal_observation"]``, which the vector env's SAME_STEP mode gives.
+    Each env's info holds the env's info values as plain numbers, and ``TimeLimit.truncated``.
+    """
+
+    def __init__(self, envs: Any) -> None:
+        from gymnasium.vector import AutoresetMode
+
+        self.envs = envs
+        base = envs.unwrapped
+        if getattr(base, "autoreset_mode", None) != AutoresetMode.SAME_STEP:
+            raise ValueError(
+                "SB3VecEnv needs the vector env made with autoreset_mode=AutoresetMode.SAME_STEP "
+                "(or use SB3VecEnv.make): SB3 resets a done env in the same step"
+            )
+        super().__init__(envs.num_envs, envs.single_observation_space, envs.single_action_space)
+        self.render_mode = base.render_mode
+        self._actions: np.ndarray | None = None
+
+    @classmethod
+    def make(cls, env_id: str, num_envs: int, **kwargs: Any) -> SB3VecEnv:
+        from gymnasium.vector import AutoresetMode
+
+        return cls(gym.make_vec(env_id, num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **kwargs))
+
+    def reset(self) -> Any:
+        seeds = self._seeds if any(s is not None for s in self._seeds) else None
+        options = self._options[0] if self._options and self._options[0] else None
+        obs, info = self.envs.reset(seed=seeds, options=options)
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = self._per_env(info, None)
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
+
+    def step_wait(self) -> Any:
+        obs, rewards, terminated, truncated, info = self.envs.step(self._actions)
+        dones = terminated | truncated
+        infos = self._per_env(info, dones)
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = info["final_obs"][i]
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        return obs, rewards.astype(np.float32), dones, infos
+
+    def _per_env(self, info: dict[str, Any], dones: np.ndarray | None) -> list[dict[str, Any]]:
+        """One info dict per env: at a done env, its final info (the episode's last step)."""
+        out = []
+        final = info.get("final_info", {})
+        for i in range(self.num_envs):
+            src = final if dones is not None and dones[i] else info
+            d = {}
+            for k, v in src.items():
+                if not k.startswith("_") and k not in ("final_obs", "final_info"):
+                    x = v[i]
+                    d[k] = x.item() if isinstance(x, np.generic) else x
+            out.append(d)
+        return out
+
+    def close(self) -> None:
+        self.envs.close()
+
+    def get_images(self) -> list[np.ndarray | None]:
+        return list(self.envs.call("render"))
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        values = self.envs.get_attr(attr_name)
+        return [values[i] for i in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        values = list(self.envs.get_attr(attr_name))
+        for i in self._get_indices(indices):
+            values[i] = value
+        self.envs.set_attr(attr_name, values)
+
+    def env_method(self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any) -> list:
+        values = self.envs.call(method_name, *method_args, **method_kwargs)
+        return [values[i] for i in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]  # the native env has no sub-env wrappers

@@ -86,3 +86,34 @@ def test_same_step_autoreset_equals_sync_vector_env(mode):
         assert data_equivalence(out, out2, exact=True), t
         ends += int((out[2] | out[3]).sum())
     assert ends >= 6
+
+
+def test_the_sb3_adapter_steps_as_dummy_vec_env_does_and_ppo_learns_through_it():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from baselines.sb3 import SB3VecEnv
+
+    kwargs = {"layout": ROOM, "coverage_goal": 0.4, "obs_mode": "features", "max_episode_steps": 80}
+    ours = SB3VecEnv.make("SweepField-v0", 4, **kwargs)
+    dummy = make_vec_env("SweepField-v0", n_envs=4, env_kwargs=kwargs)
+    ours.seed(3)
+    dummy.seed(3)
+    assert data_equivalence(ours.reset(), dummy.reset(), exact=True)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(300):
+        a = rng.integers(0, 3, 4)
+        (o1, r1, d1, i1), (o2, r2, d2, i2) = ours.step(a), dummy.step(a)
+        assert data_equivalence((o1, r1, d1), (o2, r2, d2), exact=True)
+        for k in np.flatnonzero(d1):
+            ends += 1
+            assert (i1[k]["terminal_observation"] == i2[k]["terminal_observation"]).all()
+            assert i1[k]["TimeLimit.truncated"] == i2[k]["TimeLimit.truncated"]
+            assert i1[k]["coverage"] == i2[k]["coverage"]  # the final step's info
+    assert ends >= 4
+    model = PPO("MlpPolicy", VecMonitor(ours), n_steps=64, batch_size=128, n_epochs=2, seed=0, device="cpu")
+    model.learn(1024)
+    assert model.num_timesteps >= 1024 and model._n_updates > 0 and len(model.ep_info_buffer) > 0
