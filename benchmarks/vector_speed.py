@@ -3,6 +3,9 @@
 
     python benchmarks/vector_speed.py [--steps 20000] [--env-id SweepField-v0] [--layout-seed S]
 
+With Stable-Baselines3 installed it also prints, at N = 16, ``baselines.sb3.SB3VecEnv`` (the native env as an
+SB3 VecEnv) against SB3's ``make_vec_env`` (a DummyVecEnv of single envs).
+
 Uniform-random actions, autoresetting as the vector envs do; each figure is the best of ``--rounds`` runs,
 native and sync taking turns so both see the same machine state. The default field draws a new layout at
 every episode (as SweepField-v0 does); ``--layout-seed`` pins one.
@@ -55,6 +58,33 @@ def main() -> None:
             for i, envs in enumerate((native, sync)):
                 best[i] = max(best[i], rate(envs, max(args.steps, n), seed=r))
         print(f"{n:5d} {best[0]:12.0f} {best[1]:12.0f} {best[0] / best[1]:14.1f}", flush=True)
+    try:
+        from stable_baselines3.common.env_util import make_vec_env
+
+        from baselines.sb3 import SB3VecEnv
+    except ImportError:
+        return
+    ours, dummy = SB3VecEnv.make(args.env_id, 16, **kw), make_vec_env(args.env_id, n_envs=16, env_kwargs=kw)
+    best = [0.0, 0.0]
+    for r in range(args.rounds):
+        for i, venv in enumerate((ours, dummy)):
+            best[i] = max(best[i], sb3_rate(venv, max(args.steps, 16), seed=r))
+    print(
+        f"SB3 VecEnv, N = 16: SB3VecEnv {best[0]:.0f}, DummyVecEnv {best[1]:.0f} env-steps/s ({best[0] / best[1]:.1f}x)"
+    )
+
+
+def sb3_rate(venv, env_steps: int, seed: int) -> float:
+    """Env-steps/s of an SB3 VecEnv under uniform-random actions."""
+    n = venv.num_envs
+    batches = max(1, env_steps // n)
+    actions = np.random.default_rng(seed).integers(0, 3, size=(batches, n))
+    venv.seed(seed)
+    venv.reset()
+    t0 = time.perf_counter()
+    for a in actions:
+        venv.step(a)
+    return batches * n / (time.perf_counter() - t0)
 
 
 if __name__ == "__main__":
