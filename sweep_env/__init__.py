@@ -61,6 +61,10 @@ PRESETS: dict[str, tuple[dict, int]] = {
     ),
     "SweepField-Features-v0": ({"obs_mode": "features"}, MAX_EPISODE_STEPS),
     "SweepField-Egocentric-v0": ({"obs_mode": "egocentric"}, MAX_EPISODE_STEPS),
+    "SweepField-Rooms-v0": ({"layout_family": "rooms"}, MAX_EPISODE_STEPS),
+    "SweepField-Corridors-v0": ({"layout_family": "corridors"}, MAX_EPISODE_STEPS),
+    "SweepField-Clutter-v0": ({"layout_family": "clutter"}, MAX_EPISODE_STEPS),
+    "SweepField-Floorplans-v0": ({"layout_family": "floorplans"}, MAX_EPISODE_STEPS),
 }
 """The registered ids: SweepField-v0 is the paper's task; the others change what docs/observations.md and the
 README's table say."""

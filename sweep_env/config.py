@@ -50,6 +50,7 @@ def check_choice(name: str, v: Any, choices: tuple[str, ...]) -> str:
 
 FRONT_FIELDS = ("crescent", "footprint", "strip")
 LAYOUT_SPLITS = ("train", "test")
+LAYOUT_FAMILIES = ("rects", "rooms", "corridors", "clutter", "floorplans")
 TRAIN_SEEDS = 2**31
 """The train split is the layout seeds [0, TRAIN_SEEDS); the test split lies above it."""
 MAX_LAYOUT_SEED = 2**63 - 1
@@ -68,6 +69,9 @@ class SweepConfig:
 
     field_size: int | None = None
     """Side of the square free field inside the walls; 400 unless ``layout`` fixes it."""
+    layout_family: str = "rects"
+    """What random layouts look like: 'rects' (the paper's rectangles), 'rooms', 'corridors', 'clutter' or
+    'floorplans' (:mod:`sweep_env.families`); ``n_obstacles`` and ``obstacle_size`` shape 'rects' only."""
     n_obstacles: int = 11
     obstacle_size: tuple[int, int] = (20, 80)
     """Inclusive range of each obstacle side, drawn uniformly as integers."""
@@ -134,6 +138,8 @@ class SweepConfig:
                     f"field_size={self.field_size!r} contradicts layout, which is {w} px wide "
                     f"({w // cell} cells of layout_cell_size={cell}); leave field_size unset"
                 )
+            if self.layout_family != "rects":
+                raise ValueError("layout_family cannot be combined with layout (a custom map is its own family)")
             for name in ("layout_seed", "layout_seeds", "num_layouts"):
                 if getattr(self, name) is not None:
                     raise ValueError(f"{name} cannot be combined with layout (a custom map is fixed)")
@@ -176,6 +182,7 @@ class SweepConfig:
         if self.layout_seed is not None:
             set_(self, "layout_seed", check_int("layout_seed", self.layout_seed, 0, MAX_LAYOUT_SEED))
         check_choice("layout_split", self.layout_split, LAYOUT_SPLITS)
+        check_choice("layout_family", self.layout_family, LAYOUT_FAMILIES)
         set_(self, "start_layout", check_int("start_layout", self.start_layout, 0, TRAIN_SEEDS - 1))
         seeds = self.layout_seeds
         if self.num_layouts is not None:
@@ -237,7 +244,7 @@ def _config(kwargs: dict[str, Any]) -> SweepConfig:
     return SweepConfig(**kwargs)
 
 
-RANDOM_LAYOUT_KEYWORDS = ("field_size", "n_obstacles", "obstacle_size")
+RANDOM_LAYOUT_KEYWORDS = ("field_size", "n_obstacles", "obstacle_size", "layout_family")
 """The keywords of random layouts, which a custom ``layout`` replaces."""
 
 

@@ -317,8 +317,8 @@ def reset_layout_seed(cfg: SweepConfig, options: dict[str, Any] | None, allowed:
 
 
 def layout_family(cfg: SweepConfig) -> str:
-    """``info["layout_family"]``: "custom" for a custom map, else the family of the random layouts ("rects")."""
-    return "custom" if cfg.obstacle_grid is not None else "rects"
+    """``info["layout_family"]``: "custom" for a custom map, else ``layout_family``."""
+    return "custom" if cfg.obstacle_grid is not None else cfg.layout_family
 
 
 def episode_seed(
@@ -360,6 +360,7 @@ class _LayoutCache:
 def _layout_fields(cfg: SweepConfig) -> tuple:
     """The keywords a seeded layout depends on (its obstacles, tables and goal check): its cache key."""
     return (
+        cfg.layout_family,
         cfg.field_size,
         cfg.n_obstacles,
         cfg.obstacle_size,
@@ -397,7 +398,12 @@ def make_layout(cfg: SweepConfig, rng: np.random.Generator | None) -> Layout:
     last: LayoutError | None = None
     for _ in range(cfg.max_layout_attempts):
         try:
-            grid, rects = random_obstacles(rng, cfg)
+            if cfg.layout_family == "rects":
+                grid, rects = random_obstacles(rng, cfg)
+            else:
+                from sweep_env.families import family_obstacles
+
+                grid, rects = family_obstacles(cfg, rng), None
             layout = Layout(grid, cfg, rects)
             frac = layout.working_area / cfg.field_size**2
             if frac < cfg.min_working_fraction:

@@ -128,3 +128,66 @@ def test_the_cache_is_bounded_and_least_recently_used_first_out():
     assert len(cache.items) == 2 and cache.bytes <= cache.max_bytes
     assert cache.get(cfg, 1) is a and cache.get(cfg, 2) is not b
     assert LAYOUT_CACHE.bytes <= LAYOUT_CACHE.max_bytes
+
+
+FAMILIES = ("rooms", "corridors", "clutter", "floorplans")
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_each_family_is_seeded_reachable_and_in_the_working_range_of_rects(family):
+    from sweep_env.layout import make_layout
+
+    cfg = sweep_env.SweepConfig(layout_family=family)
+    seeds = [*range(8), *TEST_LAYOUT_SEEDS[:4]]
+    grids = []
+    for s in seeds:
+        lay = make_layout(cfg, np.random.default_rng(s))  # redrawn until reachable and the goal can be met
+        again = make_layout(cfg, np.random.default_rng(s))
+        assert (lay.obstacles == again.obstacles).all()  # the same seed, the same layout
+        fs = cfg.field_size
+        assert lay.cfree[lay.start] and 0.6 <= lay.working_area / fs**2 <= 0.95  # rects: 0.72-0.89
+        grids.append(lay.obstacles)
+    assert len({g.tobytes() for g in grids}) >= len(seeds) - 2  # seeds give different layouts
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_each_family_works_in_every_mode_the_vector_env_and_a_team(family):
+    for mode in ("discrete", "features", "egocentric"):
+        kwargs = {"layout_family": family, "obs_mode": mode, "max_episode_steps": 30}
+        sync = gym.make_vec("SweepField-v0", num_envs=2, vectorization_mode="sync", **kwargs)
+        native = gym.make_vec("SweepField-v0", num_envs=2, **kwargs)
+        out = sync.reset(seed=1)
+        assert data_equivalence(out, native.reset(seed=1), exact=True)
+        assert list(out[1]["layout_family"]) == [family] * 2
+        for a in np.random.default_rng(0).integers(0, 3, (40, 2)):
+            assert data_equivalence(sync.step(a), native.step(a), exact=True)
+    pytest.importorskip("pettingzoo")
+    team = sweep_env.parallel_env(3, layout_family=family)
+    _, infos = team.reset(seed=0)
+    assert all(i["layout_family"] == family for i in infos.values())
+    for _ in range(30):
+        team.step({a: 0 for a in team.agents})
+
+
+def test_the_family_presets_and_the_floorplans():
+    from sweep_env.floorplans import PLANS, plan_grid
+
+    for family in FAMILIES:
+        env = gym.make(f"SweepField-{family.capitalize()}-v0")
+        assert env.unwrapped.config.layout_family == family
+        assert env.reset(seed=0)[1]["layout_family"] == family
+    assert len(PLANS) >= 4
+    for name in PLANS:
+        cells = plan_grid(name, 40)
+        assert cells.shape == (40, 40) and not cells[18:23, 18:23].any()  # the start is free
+    cfg = sweep_env.SweepConfig(layout_family="floorplans")
+    from sweep_env.families import floorplans
+
+    drawn = {floorplans(np.random.default_rng(s), cfg).tobytes() for s in range(80)}
+    assert len(drawn) >= 4 * 4  # each plan reflected and rotated
+    with pytest.raises(ValueError, match="layout_family must be one of"):
+        SweepFieldEnv(layout_family="caves")
+    with pytest.raises(ValueError, match="layout_family cannot be combined with layout"):
+        SweepFieldEnv(layout_family="rooms", layout="\n".join(["." * 12] * 12))
+    room = gym.make("SweepField-Rooms-v0", layout="\n".join(["." * 12] * 12))  # a custom map replaces the family
+    assert room.unwrapped.config.layout_family == "rects" and room.reset(seed=0)[1]["layout_family"] == "custom"

@@ -1,0 +1,182 @@
+"""Layout families (``layout_family``): obstacle maps other than the paper's random rectangles.
+
+Each family draws an obstacle grid (True = obstacle, field_size x field_size) from a generator seeded with the
+layout seed; :func:`sweep_env.layout.make_layout` then builds, checks and, if needed, redraws it as it does
+the paper's ``"rects"``. Sizes scale with the robot: doors and corridors are given in robot diameters.
+
+* ``"rooms"``: 2-3 x 2-3 rooms, walls 4-6 px thick, every wall between two rooms with one door 1.5-3 robot
+  diameters wide, and 5-9 pieces of furniture;
+* ``"corridors"``: a maze on a coarse grid (a random spanning tree, a few walls more removed for loops),
+  corridors 2-4 robot diameters wide between walls 8-14 px thick;
+* ``"clutter"``: tables on four thin legs (the robot passes under them), chairs (four legs too close for it to
+  pass) and a few small boxes, like a dining room's floor;
+* ``"floorplans"``: the hand-made ASCII plans of :mod:`sweep_env.floorplans`, one chosen by the seed, drawn
+  reflected and rotated by it (8 symmetries), stretched to the field, with 2-5 small boxes left about.
+
+The robot starts at the field's centre in every family: the generators keep a disk around it free.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sweep_env.config import SweepConfig
+from sweep_env.floorplans import PLANS, plan_grid
+
+FAMILIES = ("rects", "rooms", "corridors", "clutter", "floorplans")
+
+
+def _clear_start(grid: np.ndarray, radius: int) -> None:
+    """Free the disk of ``radius`` + 2 px around the field's centre (where the robot starts)."""
+    fs = grid.shape[0]
+    c = fs // 2
+    k = radius + 2
+    ys, xs = np.ogrid[-k : k + 1, -k : k + 1]
+    disk = ys * ys + xs * xs <= k * k
+    grid[c - k : c + k + 1, c - k : c + k + 1][disk] = False
+
+
+def _cuts(rng: np.random.Generator, size: int, parts: int, avoid: int, margin: int) -> list[int]:
+    """``parts - 1`` wall positions splitting [0, size) into roughly equal parts, jittered, at least ``margin``
+    from the centre ``avoid``."""
+    out = []
+    for k in range(1, parts):
+        base = size * k / parts
+        for _ in range(50):
+            x = int(base + rng.uniform(-0.12, 0.12) * size)
+            if abs(x - avoid) > margin:
+                break
+        out.append(x)
+    return out
+
+
+def rooms(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
+    fs, r = cfg.field_size, cfg.robot_radius
+    grid = np.zeros((fs, fs), dtype=bool)
+    wall = int(rng.integers(4, 7))
+    margin = r + wall + 2
+    xs = _cuts(rng, fs, int(rng.integers(2, 4)), fs // 2, margin)
+    ys = _cuts(rng, fs, int(rng.integers(2, 4)), fs // 2, margin)
+    bx, by = [0, *xs, fs], [0, *ys, fs]
+
+    def door(lo: int, hi: int) -> tuple[int, int]:
+        width = int(rng.uniform(1.5, 3.0) * 2 * r)
+        width = min(width, hi - lo - 2)
+        start = int(rng.integers(lo + 1, max(lo + 2, hi - width)))
+        return start, start + width
+
+    doors = []  # (y0, y1, x0, x1) of each door, widened by the robot's diameter on both sides of its wall
+    for x in xs:  # vertical walls, one door per room they separate
+        grid[:, x : x + wall] = True
+        for y0, y1 in zip(by[:-1], by[1:], strict=True):
+            d0, d1 = door(y0 + wall, y1)
+            doors.append((d0, d1, max(0, x - 2 * r), x + wall + 2 * r))
+    for y in ys:
+        grid[y : y + wall, :] = True
+        for x0, x1 in zip(bx[:-1], bx[1:], strict=True):
+            d0, d1 = door(x0 + wall, x1)
+            doors.append((max(0, y - 2 * r), y + wall + 2 * r, d0, d1))
+    for _ in range(int(rng.integers(5, 10) * (fs / 400) ** 2) or 1):  # furniture
+        w, h = (int(v) for v in rng.integers(2 * r, 6 * r, size=2))
+        x0, y0 = int(rng.integers(0, fs - w)), int(rng.integers(0, fs - h))
+        grid[y0 : y0 + h, x0 : x0 + w] = True
+    for y0, y1, x0, x1 in doors:  # doors open, and nothing in front of them
+        grid[y0:y1, x0:x1] = False
+    _clear_start(grid, r)
+    return grid
+
+
+def corridors(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
+    fs, r = cfg.field_size, cfg.robot_radius
+    wall = int(rng.integers(8, 15))
+    # An odd number of cells a side (the field's centre is then the middle cell's centre), filling the field
+    # with corridors 2-4 robot diameters wide.
+    fits = [k for k in range(1, fs, 2) if 4 * r <= (fs - wall) // k - wall <= 8 * r]
+    n = int(rng.choice(fits)) if fits else max(1, ((fs - wall) // (6 * r + wall)) | 1)
+    pitch = (fs - wall) // n
+    off = (fs - n * pitch - wall) // 2
+    grid = np.ones((fs, fs), dtype=bool)  # solid outside the maze
+    lines = [off + k * pitch for k in range(n + 1)]
+    for i in range(n):  # every cell free, every boundary a wall
+        for j in range(n):
+            grid[lines[i] + wall : lines[i + 1], lines[j] + wall : lines[j + 1]] = False
+
+    def open_between(a: tuple[int, int], b: tuple[int, int]) -> None:
+        (i, j), (k, m) = a, b
+        if i == k:  # the vertical wall between columns j and m of row i
+            x = lines[max(j, m)]
+            grid[lines[i] + wall : lines[i + 1], x : x + wall] = False
+        else:
+            y = lines[max(i, k)]
+            grid[y : y + wall, lines[j] + wall : lines[j + 1]] = False
+
+    seen = np.zeros((n, n), dtype=bool)
+    stack = [(n // 2, n // 2)]
+    seen[stack[0]] = True
+    while stack:  # a random spanning tree of the cells (depth first)
+        i, j = stack[-1]
+        nbrs = [(i + di, j + dj) for di, dj in ((0, 1), (1, 0), (0, -1), (-1, 0))]
+        nbrs = [c for c in nbrs if 0 <= c[0] < n and 0 <= c[1] < n and not seen[c]]
+        if not nbrs:
+            stack.pop()
+            continue
+        nxt = nbrs[int(rng.integers(len(nbrs)))]
+        open_between((i, j), nxt)
+        seen[nxt] = True
+        stack.append(nxt)
+    for _ in range(int(rng.integers(1, n + 1))):  # a few loops
+        i, j = (int(v) for v in rng.integers(0, max(1, n - 1), size=2))
+        if n > 1:
+            open_between((i, j), (i, j + 1) if rng.random() < 0.5 else (i + 1, j))
+    _clear_start(grid, r)
+    return grid
+
+
+def clutter(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
+    fs, r = cfg.field_size, cfg.robot_radius
+    grid = np.zeros((fs, fs), dtype=bool)
+
+    def legs(x0: int, y0: int, span: int, leg: int) -> None:
+        for dx in (0, span - leg):
+            for dy in (0, span - leg):
+                grid[y0 + dy : y0 + dy + leg, x0 + dx : x0 + dx + leg] = True
+
+    scale = fs / 400
+    for _ in range(int(rng.integers(5, 9) * scale**2) or 1):  # tables: the robot passes between the legs
+        span = int(rng.integers(5 * r, 8 * r))
+        x0, y0 = (int(v) for v in rng.integers(0, fs - span, size=2))
+        legs(x0, y0, span, int(rng.integers(3, 6)))
+    for _ in range(int(rng.integers(35, 55) * scale**2) or 1):  # chairs: too narrow to pass under
+        span = int(rng.integers(int(1.2 * r), int(1.8 * r)))
+        x0, y0 = (int(v) for v in rng.integers(0, fs - span, size=2))
+        legs(x0, y0, span, int(rng.integers(2, 4)))
+    for _ in range(int(rng.integers(6, 11) * scale**2) or 1):  # boxes and cupboards
+        w, h = (int(v) for v in rng.integers(r, 5 * r, size=2))
+        x0, y0 = int(rng.integers(0, fs - w)), int(rng.integers(0, fs - h))
+        grid[y0 : y0 + h, x0 : x0 + w] = True
+    _clear_start(grid, r)
+    return grid
+
+
+def floorplans(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
+    names = sorted(PLANS)
+    name = names[int(rng.integers(len(names)))]
+    grid = plan_grid(name, cfg.field_size)
+    if rng.random() < 0.5:
+        grid = grid[:, ::-1]
+    grid = np.ascontiguousarray(np.rot90(grid, int(rng.integers(4))))
+    fs, r = cfg.field_size, cfg.robot_radius
+    for _ in range(int(rng.integers(2, 6))):  # a few things left about: no two layouts alike
+        w, h = (int(v) for v in rng.integers(r, int(2.5 * r) + 1, size=2))
+        x0, y0 = int(rng.integers(0, fs - w)), int(rng.integers(0, fs - h))
+        grid[y0 : y0 + h, x0 : x0 + w] = True
+    _clear_start(grid, r)
+    return grid
+
+
+GENERATORS = {"rooms": rooms, "corridors": corridors, "clutter": clutter, "floorplans": floorplans}
+
+
+def family_obstacles(cfg: SweepConfig, rng: np.random.Generator) -> np.ndarray:
+    """The obstacle grid of family ``cfg.layout_family`` (not "rects") drawn from ``rng``."""
+    return GENERATORS[cfg.layout_family](rng, cfg)
