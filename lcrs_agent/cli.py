@@ -47,6 +47,25 @@ def parse_kv(items: Sequence[str], flag: str, valid: Sequence[str] | None = None
     return out
 
 
+def check_env_args(kwargs: dict[str, Any], flag: str = "--env-arg") -> dict[str, Any]:
+    """``flag``'s keywords checked before anything runs: SweepConfig's checks, ``max_episode_steps`` an integer
+    >= 1, and every value one that JSON can save (runs save their keywords)."""
+    import sweep_env
+    from sweep_env.config import check_int
+
+    try:
+        json.dumps(kwargs)
+    except (TypeError, ValueError) as err:
+        raise SystemExit(f"error: {flag}: {err}; give numbers, strings, None, lists or tuples") from None
+    try:
+        if kwargs.get("max_episode_steps") is not None:
+            check_int("max_episode_steps", kwargs["max_episode_steps"], 1, 10**12)
+        sweep_env.SweepConfig(**{k: v for k, v in kwargs.items() if k != "max_episode_steps"})
+    except (TypeError, ValueError) as err:
+        raise SystemExit(f"error: {flag}: {err}") from None
+    return kwargs
+
+
 def out_folder(path: str | Path, flag: str = "--out") -> Path:
     """The output folder of ``flag``, created if needed; a file there, or a folder that cannot be made or written,
     is a one-line error naming the flag and the path."""
@@ -106,12 +125,19 @@ def read_rows(path: Path, below: int) -> list[list[str]]:
         rows = list(csv.reader(f))
     if not rows or rows[0] != list(CSV_COLUMNS):
         raise ValueError(f"{path} is not an episodes.csv of this package (header {rows[:1]}); move it away to resume")
-    try:
-        return [r for r in rows[1:] if r and int(r[0]) < below]
-    except ValueError:
-        raise ValueError(
-            f"{path} has a corrupt row (episode numbers must be integers); move it away to resume"
-        ) from None
+    kinds = [float if c in ("return", "coverage", "seconds") else int for c in CSV_COLUMNS]
+    for k, row in enumerate(rows[1:], start=2):
+        try:
+            if len(row) != len(kinds):
+                raise ValueError
+            for kind, v in zip(kinds, row, strict=True):
+                kind(v)
+        except ValueError:
+            raise ValueError(
+                f"{path} line {k} is not an episode row ({len(CSV_COLUMNS)} numbers: {', '.join(CSV_COLUMNS)}); "
+                "move the file away to resume"
+            ) from None
+    return [r for r in rows[1:] if int(r[0]) < below]
 
 
 def write_rows(path: Path, rows: list[list[object]]) -> None:
@@ -181,6 +207,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     env_kwargs = parse_kv(args.env_arg, "--env-arg", sweep_env.ENV_KEYWORDS)
     agent_kwargs = parse_kv(args.agent_arg, "--agent-arg", LCRS_FIELDS)
+    check_env_args(env_kwargs)
     out = out_folder(args.out)
     ckpt = out / "agent.json"
     for flag, key in (("--theta", "theta"), ("--layout-seed", "layout_seed")):
@@ -220,7 +247,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             args.variant = args.variant or "lcrs"
             args.seed = 0 if args.seed is None else args.seed
             env_kwargs.setdefault("theta", 1.0)
-            env_kwargs.setdefault("layout_seed", 0)
+            if not {"layout", "layout_seeds", "num_layouts", "layout_split"} & set(env_kwargs):
+                env_kwargs.setdefault("layout_seed", 0)  # the paper's protocol: one field
             env, agent = make_variant(args.variant, seed=args.seed, agent_config=agent_kwargs, **env_kwargs)
         agent.metadata = {**agent.metadata, "variant": args.variant, "seed": args.seed, "env_kwargs": env_kwargs}
         return _train(args, out, env, agent)

@@ -159,7 +159,7 @@ class SweepConfig:
             raise ValueError(
                 f"obstacle_size must be a pair (min, max) of integers, got {self.obstacle_size!r}"
             ) from None
-        if self.obstacle_grid is None:  # random obstacles must fit in the field
+        if self.obstacle_grid is None and self.layout_family == "rects":  # random rectangles must fit in the field
             lo = check_int("obstacle_size[0]", lo, 1, fs)
             hi = check_int("obstacle_size[1]", hi, lo, fs)
         set_(self, "obstacle_size", (lo, hi))
@@ -183,6 +183,10 @@ class SweepConfig:
             set_(self, "layout_seed", check_int("layout_seed", self.layout_seed, 0, MAX_LAYOUT_SEED))
         check_choice("layout_split", self.layout_split, LAYOUT_SPLITS)
         check_choice("layout_family", self.layout_family, LAYOUT_FAMILIES)
+        if self.layout_seed is not None and self.layout_split != "train":
+            raise ValueError(
+                "layout_seed pins one layout: it cannot be combined with layout_split (a split to draw from)"
+            )
         set_(self, "start_layout", check_int("start_layout", self.start_layout, 0, TRAIN_SEEDS - 1))
         seeds = self.layout_seeds
         if self.num_layouts is not None:

@@ -92,8 +92,8 @@ def segment_cells(x0: float, y0: float, x1: float, y1: float) -> list[tuple[int,
             cx, tx = cx + sx, tx + tdx
         elif ty < tx:
             cy, ty = cy + sy, ty + tdy
-        else:  # through a corner: the cell beside it on the x side is touched too
-            cells.append((cx + sx, cy))
+        else:  # through a corner: both cells beside it are touched too
+            cells += [(cx + sx, cy), (cx, cy + sy)]
             cx, cy, tx, ty = cx + sx, cy + sy, tx + tdx, ty + tdy
         cells.append((cx, cy))
     return cells

@@ -22,8 +22,19 @@ import numpy as np
 
 from sweep_env.config import SweepConfig
 from sweep_env.floorplans import PLANS, plan_grid
+from sweep_env.layout import LayoutError
 
-FAMILIES = ("rects", "rooms", "corridors", "clutter", "floorplans")
+
+def _size(rng: np.random.Generator, lo: float, hi: float, fs: int) -> int:
+    """An integer size uniform in [lo, hi), at least 1 and less than the field (``hi`` is cut to fit)."""
+    lo = max(1, int(lo))
+    hi = max(lo + 1, min(int(hi), fs - 1))
+    return int(rng.integers(lo, hi)) if hi > lo + 1 else lo
+
+
+def _place(rng: np.random.Generator, fs: int, w: int, h: int) -> tuple[int, int]:
+    """A random top-left corner for a w x h piece inside the field."""
+    return int(rng.integers(0, max(1, fs - w))), int(rng.integers(0, max(1, fs - h)))
 
 
 def _clear_start(grid: np.ndarray, radius: int) -> None:
@@ -76,9 +87,9 @@ def rooms(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
         for x0, x1 in zip(bx[:-1], bx[1:], strict=True):
             d0, d1 = door(x0 + wall, x1)
             doors.append((max(0, y - 2 * r), y + wall + 2 * r, d0, d1))
-    for _ in range(int(rng.integers(5, 10) * (fs / 400) ** 2) or 1):  # furniture
-        w, h = (int(v) for v in rng.integers(2 * r, 6 * r, size=2))
-        x0, y0 = int(rng.integers(0, fs - w)), int(rng.integers(0, fs - h))
+    for _ in range(int(rng.integers(5, 10) * (fs / (40 * r)) ** 2) or 1):  # furniture
+        w, h = _size(rng, 2 * r, 6 * r, fs), _size(rng, 2 * r, 6 * r, fs)
+        x0, y0 = _place(rng, fs, w, h)
         grid[y0 : y0 + h, x0 : x0 + w] = True
     for y0, y1, x0, x1 in doors:  # doors open, and nothing in front of them
         grid[y0:y1, x0:x1] = False
@@ -141,18 +152,18 @@ def clutter(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
             for dy in (0, span - leg):
                 grid[y0 + dy : y0 + dy + leg, x0 + dx : x0 + dx + leg] = True
 
-    scale = fs / 400
+    scale = fs / (40 * r)  # counts for the default 400 px field and 10 px robot, scaled by the field's area
     for _ in range(int(rng.integers(5, 9) * scale**2) or 1):  # tables: the robot passes between the legs
-        span = int(rng.integers(5 * r, 8 * r))
-        x0, y0 = (int(v) for v in rng.integers(0, fs - span, size=2))
-        legs(x0, y0, span, int(rng.integers(3, 6)))
+        span = _size(rng, 5 * r, 8 * r, fs)
+        x0, y0 = _place(rng, fs, span, span)
+        legs(x0, y0, span, min(span // 3, _size(rng, 0.3 * r, 0.6 * r, fs)) or 1)
     for _ in range(int(rng.integers(35, 55) * scale**2) or 1):  # chairs: too narrow to pass under
-        span = int(rng.integers(int(1.2 * r), int(1.8 * r)))
-        x0, y0 = (int(v) for v in rng.integers(0, fs - span, size=2))
-        legs(x0, y0, span, int(rng.integers(2, 4)))
+        span = _size(rng, 1.2 * r, 1.8 * r + 1, fs)
+        x0, y0 = _place(rng, fs, span, span)
+        legs(x0, y0, span, min(span // 3, _size(rng, 0.2 * r, 0.4 * r, fs)) or 1)
     for _ in range(int(rng.integers(6, 11) * scale**2) or 1):  # boxes and cupboards
-        w, h = (int(v) for v in rng.integers(r, 5 * r, size=2))
-        x0, y0 = int(rng.integers(0, fs - w)), int(rng.integers(0, fs - h))
+        w, h = _size(rng, r, 5 * r, fs), _size(rng, r, 5 * r, fs)
+        x0, y0 = _place(rng, fs, w, h)
         grid[y0 : y0 + h, x0 : x0 + w] = True
     _clear_start(grid, r)
     return grid
@@ -167,8 +178,8 @@ def floorplans(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
     grid = np.ascontiguousarray(np.rot90(grid, int(rng.integers(4))))
     fs, r = cfg.field_size, cfg.robot_radius
     for _ in range(int(rng.integers(2, 6))):  # a few things left about: no two layouts alike
-        w, h = (int(v) for v in rng.integers(r, int(2.5 * r) + 1, size=2))
-        x0, y0 = int(rng.integers(0, fs - w)), int(rng.integers(0, fs - h))
+        w, h = _size(rng, r, 2.5 * r + 1, fs), _size(rng, r, 2.5 * r + 1, fs)
+        x0, y0 = _place(rng, fs, w, h)
         grid[y0 : y0 + h, x0 : x0 + w] = True
     _clear_start(grid, r)
     return grid
@@ -178,5 +189,11 @@ GENERATORS = {"rooms": rooms, "corridors": corridors, "clutter": clutter, "floor
 
 
 def family_obstacles(cfg: SweepConfig, rng: np.random.Generator) -> np.ndarray:
-    """The obstacle grid of family ``cfg.layout_family`` (not "rects") drawn from ``rng``."""
+    """The obstacle grid of family ``cfg.layout_family`` (not "rects") drawn from ``rng``; a field too small for
+    the family's pieces at this robot size is a LayoutError (redrawn, then reported by make_layout)."""
+    if cfg.field_size < 8 * cfg.robot_radius:
+        raise LayoutError(
+            f"layout_family={cfg.layout_family!r} needs field_size >= 8 x robot_radius "
+            f"({8 * cfg.robot_radius} px), got {cfg.field_size}"
+        )
     return GENERATORS[cfg.layout_family](rng, cfg)

@@ -275,6 +275,12 @@ def _rebuild_layout(packed: np.ndarray, shape: tuple[int, int], cfg: SweepConfig
     return Layout(obstacles, cfg, rects)
 
 
+def _what(cfg: SweepConfig) -> str:
+    if cfg.layout_family == "rects":
+        return f"n_obstacles={cfg.n_obstacles}, obstacle_size={cfg.obstacle_size}"
+    return f"layout_family={cfg.layout_family!r}"
+
+
 def goal_cells(goal: float, working_area: int) -> int:
     """Smallest swept area (cells) with S_t >= goal."""
     return math.ceil(goal * working_area - 1e-9)
@@ -419,6 +425,6 @@ def make_layout(cfg: SweepConfig, rng: np.random.Generator | None) -> Layout:
             last = err
     raise LayoutError(
         f"no usable layout in max_layout_attempts={cfg.max_layout_attempts} draws "
-        f"(n_obstacles={cfg.n_obstacles}, obstacle_size={cfg.obstacle_size}, field_size={cfg.field_size}); "
+        f"({_what(cfg)}, field_size={cfg.field_size}, robot_radius={cfg.robot_radius}); "
         f"last problem: {last}"
     )

@@ -33,7 +33,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from sweep_env import geometry, observations, render
-from sweep_env.config import SweepConfig, check_int
+from sweep_env.config import check_int, config_from
 from sweep_env.dynamics import SWEPT, Field, lower_bound_steps
 from sweep_env.layout import Layout, LayoutError, episode_seed, pinned_layout, seeded_layout
 
@@ -53,7 +53,7 @@ class SweepFieldParallelEnv(ParallelEnv):
         self.max_cycles = check_int("max_cycles", max_cycles, 1, 10**9)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        self.config = cfg = SweepConfig(**kwargs)
+        self.config = cfg = config_from(kwargs)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": cfg.render_fps}
         self.possible_agents = [f"robot_{i}" for i in range(self.n_robots)]

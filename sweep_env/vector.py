@@ -10,9 +10,10 @@ action). Noise draws and the egocentric maps go env by env, from each env's own 
 env's order.
 
 Memory: with a pinned layout (``layout_seed`` or ``layout``) every env reads one layout's tables. Unpinned,
-the tables live in N slots (about 3.5 MB each for the default field); envs on the same layout share a slot,
-and a slot keeps its layout until it is needed for another, so resetting over a set of at most N cached
-layouts copies nothing.
+the tables live in N slots (3.4 MB each for the default field, 92 MB at 2000 px); envs on the same layout
+share a slot, and a slot keeps its layout until it is needed for another, so resetting over a set of at most
+N cached layouts copies nothing. Each layout in use is also held as a ``Layout`` (4.3 MB for the default
+field), outside the bound of the process's layout cache: about 7.7 MB per env in all.
 
 Copies (``pickle``, ``copy.deepcopy``) are exact and small: the tables and every array view are rebuilt, the
 swept map goes as one bit per cell (:meth:`SweepFieldVectorEnv.__getstate__`).
@@ -43,7 +44,7 @@ from sweep_env.layout import Layout, episode_seed, goal_cells, layout_family, pi
 ALL = slice(None)  # every env, as an index
 
 # What a copy keeps besides the configuration: the per-env dynamic state (the swept map goes apart, as bits).
-_DYNAMIC = ("cell", "pos", "heading", "layout_seed", "swept", "target", "area", "lower", "steps")
+_DYNAMIC = ("cell", "pos", "heading", "layout_seed", "swept", "lower", "steps")
 
 
 class SweepFieldVectorEnv(VectorEnv):

@@ -170,3 +170,39 @@ def test_a_bad_input_is_a_one_line_error_naming_it(tmp_path, made, capsys, cli, 
     for k, v in fill.items():
         want = want.replace(k, v)
     assert want in message, message
+
+
+@pytest.mark.parametrize(
+    ("cli", "argv", "names"),
+    [
+        ("lcrs", ["train", "--env-arg", "max_episode_steps='abc'"], "max_episode_steps"),
+        ("lcrs", ["train", "--env-arg", "max_episode_steps=1.5"], "max_episode_steps"),
+        ("lcrs", ["train", "--env-arg", "obstacle_size={10, 20}"], "--env-arg"),
+        ("compare", ["--env-arg", "max_episode_steps='abc'"], "max_episode_steps"),
+        ("compare", ["--env-arg", "obstacle_size={10, 20}"], "--env-arg"),
+        ("compare", ["--env-arg", "num_layouts=5"], "num_layouts"),
+        ("sweepfield", ["reproduce", "--env-arg", "layout_split='test'"], "layout_split"),
+    ],
+)
+def test_env_args_that_cannot_run_or_be_saved_are_refused_before_anything_runs(tmp_path, cli, argv, names):
+    args = [*argv, "--out", str(tmp_path / "o")]
+    if cli == "lcrs":
+        args += ["--episodes", "1", "--no-progress", *SMALL]
+    with pytest.raises(SystemExit) as err:
+        CLIS[cli](args)
+    assert str(err.value.code).startswith("error") and names in str(err.value.code), err.value.code
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_a_short_or_non_numeric_csv_row_is_named(made, tmp_path):
+    import shutil
+
+    root = tmp_path / "made"
+    shutil.copytree(made[0], root)
+    csv = root / "train" / "episodes.csv"
+    lines = csv.read_text().splitlines()
+    for bad in ("1", lines[1].replace(lines[1].split(",")[1], "lots", 1)):
+        csv.write_text("\n".join([lines[0], bad]) + "\n")
+        with pytest.raises(SystemExit) as err:
+            lcrs_main(["train", "--episodes", "3", "--resume", "--out", str(root / "train"), "--no-progress"])
+        assert "episodes.csv line 2 is not an episode row" in str(err.value.code)

@@ -106,7 +106,7 @@ def test_a_diagonal_move_no_longer_passes_over_an_obstacle_corner():
 
 def test_segment_cells_is_an_exact_grid_traversal():
     assert segment_cells(0.5, 0.5, 3.5, 0.5) == [(0, 0), (1, 0), (2, 0), (3, 0)]
-    assert segment_cells(0.5, 0.5, 2.5, 2.5) == [(0, 0), (1, 0), (1, 1), (2, 1), (2, 2)]  # corners: both sides
+    assert segment_cells(0.5, 0.5, 2.5, 2.5) == [(0, 0), (1, 0), (0, 1), (1, 1), (2, 1), (1, 2), (2, 2)]  # corners
     assert segment_cells(0.2, 0.5, 2.9, 1.4) == [(0, 0), (1, 0), (1, 1), (2, 1)]  # y = 1 at x = 1.7
     assert segment_cells(5.5, 5.5, 5.7, 5.9) == [(5, 5)]
     # Brute force: every cell a fine sampling of a random segment touches is listed.

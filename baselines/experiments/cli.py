@@ -26,7 +26,7 @@ from baselines.experiments.plan import FULL, QUICK, STAGES
 from baselines.experiments.registry import REGISTRY
 from baselines.experiments.report import build_report
 from baselines.experiments.reproduce import reproduce
-from lcrs_agent.cli import one_line_errors, out_folder, parse_kv
+from lcrs_agent.cli import check_env_args, one_line_errors, out_folder, parse_kv
 from lcrs_agent.config import LCRS_FIELDS, LCRSConfig
 from sweep_env.files import FolderLock, write_bytes
 
@@ -42,6 +42,10 @@ Writes summary.csv, summary.md, learning_curves.png, final_field_<agent>.png,
 Each run's result is kept in DIR/runs/: an interrupted comparison, rerun,
 does only the runs it had not finished.
 """
+
+
+LAYOUT_KEYS = ("layout_seed", "layout_seeds", "num_layouts", "start_layout", "layout_split")
+"""Keywords the protocol sets itself: trial i runs on layout seed i."""
 
 
 def _version() -> str:
@@ -87,15 +91,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep.add_argument("dir")
     rep.add_argument("--docs", default=None, help="write there instead of DIR (e.g. docs)")
     args = p.parse_args(argv)
-    import sweep_env
 
     with one_line_errors():
         if args.command == "reproduce":
             if args.workers < 1:
                 raise ValueError(f"--workers must be >= 1, got {args.workers}")
             plan = QUICK if args.quick else FULL
-            extra = _env_args(args.env_arg, ("theta", "layout_seed"))
-            sweep_env.SweepConfig(**{k: v for k, v in extra.items() if k != "max_episode_steps"})
+            extra = _env_args(args.env_arg, ("theta", *LAYOUT_KEYS))
+            check_env_args(extra)
             out = out_folder(args.out)
             if extra:
                 plan = dataclasses.replace(plan, env_kwargs={**plan.env_kwargs, **extra})
@@ -117,7 +120,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def compare_main(argv: Sequence[str] | None = None) -> int:
-    import sweep_env
 
     p = argparse.ArgumentParser(
         prog="python -m baselines.compare",
@@ -174,7 +176,7 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     agents = [a.strip() for a in args.agents.split(",") if a.strip()]
     if not agents:
         raise SystemExit(f"error: --agents is empty; give a comma-separated list from: {', '.join(REGISTRY)}")
-    env_kwargs = _env_args(args.env_arg, ("layout_seed",))
+    env_kwargs = _env_args(args.env_arg, LAYOUT_KEYS)
     agent_kwargs = parse_kv(args.agent_arg, "--agent-arg", LCRS_FIELDS)
     try:
         LCRSConfig(**agent_kwargs)
@@ -186,10 +188,7 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
                 "error: coverage_goal is given twice: --coverage-goal and --env-arg coverage_goal; keep one"
             )
         env_kwargs["coverage_goal"] = args.coverage_goal
-    try:
-        sweep_env.SweepConfig(**{k: v for k, v in env_kwargs.items() if k != "max_episode_steps"})
-    except (TypeError, ValueError) as err:
-        raise SystemExit(f"error: --env-arg: {err}") from None
+    check_env_args(env_kwargs)
     goal = env_kwargs.get("coverage_goal", 0.8)
     out = out_folder(args.out)
     t0 = time.perf_counter()
