@@ -50,6 +50,7 @@ def check_choice(name: str, v: Any, choices: tuple[str, ...]) -> str:
 
 FRONT_FIELDS = ("crescent", "footprint", "strip")
 LAYOUT_SPLITS = ("train", "test")
+THETA_MODES = ("fixed", "local", "schedule")
 LAYOUT_FAMILIES = ("rects", "rooms", "corridors", "clutter", "floorplans")
 TRAIN_SEEDS = 2**31
 """The train split is the layout seeds [0, TRAIN_SEEDS); the test split lies above it."""
@@ -84,7 +85,19 @@ class SweepConfig:
     close_range: float = 20.0
     far_range: float = 60.0
     theta: float = 1.0
-    """Eq. (2): alpha = 1 when the swept fraction S'_t of the front field is >= theta."""
+    """Eq. (2): alpha = 1 when the swept fraction S'_t of the front field is >= theta (with ``theta_mode``
+    "local", the value in a neighbourhood swept whole)."""
+    theta_mode: str = "fixed"
+    """The paper's future work 1, a theta that adapts (docs/paper-notes.md): 'fixed' (eq. 2 as written),
+    'local' (theta_t = theta_low + (theta - theta_low) L_t, L_t the swept share of the working cells within
+    ``theta_radius`` of the robot, a square window) or 'schedule' (theta_t from ``theta_schedule`` at S_t)."""
+    theta_low: float = 0.5
+    """'local': theta_t in a neighbourhood with nothing swept yet."""
+    theta_radius: float | None = None
+    """'local': half the side of the window, px; None: ``far_range``."""
+    theta_schedule: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.5, 0.75))
+    """'schedule': (S_t from, theta) pairs, the first from 0, S_t rising: theta_t is the last pair's whose S_t
+    has been reached."""
     front_field: str = "crescent"
     """The front field of S'_t: 'crescent' (what a forward move would add to the current footprint),
     'footprint' (the whole footprint after the move) or 'strip' (the band ahead, far_range deep)."""
@@ -175,6 +188,20 @@ class SweepConfig:
         set_(self, "close_range", cr)
         set_(self, "far_range", float(self.far_range))
         set_(self, "theta", check_real("theta", self.theta, 0.0, 1.0))
+        check_choice("theta_mode", self.theta_mode, THETA_MODES)
+        set_(self, "theta_low", check_real("theta_low", self.theta_low, 0.0, 1.0))
+        if self.theta_radius is not None:
+            set_(self, "theta_radius", check_real("theta_radius", self.theta_radius, 0.0, lo_open=True))
+        try:
+            pairs = tuple((float(s), float(t)) for s, t in self.theta_schedule)
+        except (TypeError, ValueError):
+            raise ValueError(f"theta_schedule must be (coverage, theta) pairs, got {self.theta_schedule!r}") from None
+        starts = [s for s, _ in pairs]
+        if not pairs or starts[0] != 0.0 or starts != sorted(set(starts)) or not all(0 <= s < 1 for s in starts):
+            raise ValueError(f"theta_schedule's coverages must start at 0 and rise within [0, 1), got {starts}")
+        for k, (_, t) in enumerate(pairs):
+            check_real(f"theta_schedule[{k}] theta", t, 0.0, 1.0)
+        set_(self, "theta_schedule", pairs)
         check_choice("front_field", self.front_field, FRONT_FIELDS)
         check_choice("sensor_model", self.sensor_model, SENSOR_MODELS)
         check_choice("obs_mode", self.obs_mode, OBS_MODES)

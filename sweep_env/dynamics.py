@@ -57,6 +57,31 @@ def lower_bound_steps(target: int, swept: int, max_gain: int, n_robots: int = 1)
     return math.ceil((target - swept) / (max_gain * n_robots))
 
 
+def theta_at(cfg: SweepConfig, coverage: float, local_share: float) -> float:
+    """theta_t, eq. (2)'s threshold at this step, under ``cfg.theta_mode`` (docs/paper-notes.md, adaptive theta):
+    'fixed' theta; 'local' theta_low + (theta - theta_low) * local_share; 'schedule' the value of the last
+    ``theta_schedule`` pair whose coverage S_t has reached."""
+    if cfg.theta_mode == "fixed":
+        return cfg.theta
+    if cfg.theta_mode == "local":
+        return cfg.theta_low + (cfg.theta - cfg.theta_low) * local_share
+    theta = cfg.theta_schedule[0][1]
+    for start, value in cfg.theta_schedule:
+        if coverage < start:
+            break
+        theta = value
+    return theta
+
+
+def local_swept_share(state: np.ndarray, shape: tuple[int, int], cell: int, radius: int) -> float:
+    """L_t of the 'local' theta: the swept share of the working cells in the square of half-side ``radius``
+    around padded ``cell`` (1 if it holds none)."""
+    row, col = divmod(cell, shape[1])
+    win = state.reshape(shape)[max(0, row - radius) : row + radius + 1, max(0, col - radius) : col + radius + 1]
+    working = int(_count_nonzero(win))
+    return int(_count_nonzero(win == SWEPT)) / working if working else 1.0
+
+
 def noisy_destination(
     x: float, y: float, h: int, body: Body, motion_noise: tuple[float, float], rng: np.random.Generator
 ) -> tuple[float, float]:
@@ -152,6 +177,7 @@ class Body:
         self.scale = tuple(geometry.step_scale(h) for h in range(8))
         self.sensor_offset = float(r) if cfg.sensor_model == "ray" else 0.0  # ray: from the centre to the edge
         self.strip_depth = tuple(int(cfg.far_range // s) for s in self.scale)
+        self.theta_radius = int(cfg.far_range if cfg.theta_radius is None else cfg.theta_radius)
         front, upto = [], []
         for h, (m, mf) in enumerate(zip(self.moves, self.move_flat, strict=True)):
             if cfg.front_field == "crescent":  # what the move adds to the current footprint
@@ -416,6 +442,16 @@ class Field:
         """Sensor distance in px of a reading of ``k`` cell steps along heading ``h`` (:func:`sensors.distance`)."""
         return sensors.distance(k, self.body.scale[h], self.body.sensor_offset)
 
+    def theta(self, i: int) -> float:
+        """theta_t of eq. (2) for robot ``i`` now (:func:`theta_at`)."""
+        cfg = self.config
+        if cfg.theta_mode == "fixed":
+            return cfg.theta
+        local = 0.0
+        if cfg.theta_mode == "local":
+            local = local_swept_share(self.state, self.layout.shape, self.cell[i], self.body.theta_radius)
+        return theta_at(cfg, self.swept / self.working_area, local)
+
     def front_swept(self, i: int) -> float:
         """S'_t of eq. (2): the swept fraction of the working cells in the front field of robot ``i``.
 
@@ -455,7 +491,7 @@ class Field:
         cr, fr = cfg.close_range, cfg.far_range
         rf, rl, rr = (sensors.reading(x, cr, fr) for x in d)
         fs = self.front_swept(i)
-        alpha = 1 if fs >= cfg.theta else 0  # eq. (2)
+        alpha = 1 if fs >= self.theta(i) else 0  # eq. (2)
         misread = bool(cfg.swept_flip_prob) and rng.random() < cfg.swept_flip_prob
         if misread:
             alpha = 1 - alpha

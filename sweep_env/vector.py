@@ -35,9 +35,11 @@ from sweep_env.dynamics import (
     SWEPT,
     UNSWEPT,
     body_for,
+    local_swept_share,
     lower_bound_steps,
     noisy_destination,
     noisy_path_end,
+    theta_at,
 )
 from sweep_env.layout import Layout, episode_seed, goal_cells, layout_family, pinned_layout, seeded_layout
 
@@ -486,6 +488,21 @@ class SweepFieldVectorEnv(VectorEnv):
         fs[empty] = 1.0
         return fs
 
+    def _theta(self, envs: Any) -> Any:
+        """theta_t of eq. (2) for the envs ``envs`` (Field.theta's rule, env by env unless fixed)."""
+        cfg = self.config
+        if cfg.theta_mode == "fixed":
+            return cfg.theta
+        out = np.empty(len(envs))
+        for j, i in enumerate(envs):
+            local = 0.0
+            if cfg.theta_mode == "local":
+                local = local_swept_share(
+                    self.state[i], self.layouts[i].shape, int(self.cell[i]), self.body.theta_radius
+                )
+            out[j] = theta_at(cfg, float(self.swept[i] / self.area[i]), local)
+        return out
+
     def _observe(
         self, gain: np.ndarray, gain_max: np.ndarray, collided: np.ndarray | None, idx: Any = ALL
     ) -> tuple[Any, dict[str, Any]]:
@@ -503,7 +520,7 @@ class SweepFieldVectorEnv(VectorEnv):
                 d[j] = [d[j, k] + float(noise[k]) for k in range(3)]
         rd = (d < cfg.close_range).astype(np.int64) + (d < cfg.far_range)
         fs = self._front_swept(idx)
-        alpha = (fs >= cfg.theta).astype(np.int64)  # eq. (2)
+        alpha = (fs >= self._theta(envs)).astype(np.int64)  # eq. (2)
         misread = np.zeros(n, dtype=bool)
         if cfg.swept_flip_prob:
             for j, i in enumerate(envs):

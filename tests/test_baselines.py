@@ -100,6 +100,8 @@ def test_protocol_errors():
     assert set(REGISTRY) == {
         "lcrs",
         "lcrs_shared",
+        "lcrs_theta_local",
+        "lcrs_theta_schedule",
         "sarsa_s",
         "sarsa_m",
         "sarsa",

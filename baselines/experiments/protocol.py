@@ -130,7 +130,7 @@ def run_trial(
     agent_kwargs = dict(agent_kwargs or {})
     if agent_kwargs and spec.kind not in ("lcrs", "sb3"):
         raise ValueError(f"{agent} takes no agent_kwargs, got {sorted(agent_kwargs)}")
-    kwargs = trial_env_kwargs(env_kwargs or {}, trial)
+    kwargs = {**trial_env_kwargs(env_kwargs or {}, trial), **spec.env}
     if robots != 1:
         return _run_team_trial(spec, trial, episodes, kwargs, agent_kwargs, robots)
     video_kwargs = {

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from baselines.planners import BAStar, SpiralSTC
@@ -29,6 +29,8 @@ class AgentEntry:
     description: str
     shared: bool = False
     """LCRS with several robots: one set of macros and values for the team (one robot: plain LCRS)."""
+    env: dict[str, Any] = field(default_factory=dict)
+    """SweepField-v0 keywords the agent brings (the adaptive-theta LCRS: its ``theta_mode``)."""
 
 
 REGISTRY: dict[str, AgentEntry] = {
@@ -36,6 +38,20 @@ REGISTRY: dict[str, AgentEntry] = {
     for e in (
         AgentEntry("lcrs", "lcrs", "lcrs", "LCRS: SARSA with macro actions, 54 states"),
         AgentEntry("lcrs_shared", "lcrs", "lcrs", "LCRS, several robots sharing one set of macros and values", True),
+        AgentEntry(
+            "lcrs_theta_local",
+            "lcrs",
+            "lcrs",
+            "LCRS, theta from the swept share around the robot (theta_mode='local')",
+            env={"theta_mode": "local"},
+        ),
+        AgentEntry(
+            "lcrs_theta_schedule",
+            "lcrs",
+            "lcrs",
+            "LCRS, theta from the coverage S_t (theta_mode='schedule')",
+            env={"theta_mode": "schedule"},
+        ),
         AgentEntry("sarsa_s", "lcrs", "sarsa_s", "SARSA, 54 states, no macros"),
         AgentEntry("sarsa_m", "lcrs", "sarsa_m", "SARSA with macros, 27 states (no alpha)"),
         AgentEntry("sarsa", "lcrs", "sarsa", "SARSA, 27 states, no macros"),
