@@ -27,6 +27,8 @@ class VariantSpec:
     swept_flag: bool
     description: str
     max_repeats: int
+    belief: bool = False
+    """alpha from a belief over the noisy swept flag (:class:`lcrs_agent.belief.BeliefFlag`)."""
 
 
 VARIANTS: dict[str, VariantSpec] = {
@@ -36,6 +38,9 @@ VARIANTS: dict[str, VariantSpec] = {
         VariantSpec("sarsa_s", False, True, "sarsa_s: 54 states, per-step SARSA on primitive rules", 0),
         VariantSpec("sarsa_m", True, False, "sarsa_m: 27 states (no alpha, HideSweptFlag), macro actions", 2),
         VariantSpec("sarsa", False, False, "sarsa: 27 states, per-step SARSA on primitive rules", 0),
+        VariantSpec(
+            "lcrs_robust", True, True, "LCRS on a belief over alpha under swept_flip_prob (lcrs_agent.belief)", 2, True
+        ),
     )
 }
 
@@ -71,6 +76,10 @@ def make_variant_env(name: str, **env_kwargs: Any) -> gym.Env:
     if mode != "discrete":
         raise ValueError(f"obs_mode={mode!r}: the tabular variants read the paper's 54 states, obs_mode='discrete'")
     env = gym.make(sweep_env.ENV_ID, **env_kwargs)
+    if spec.belief:
+        from lcrs_agent.belief import BeliefFlag
+
+        return BeliefFlag(env, env.unwrapped.config.swept_flip_prob)  # the robot knows its sensor's error rate
     return env if spec.swept_flag else sweep_env.HideSweptFlag(env)
 
 

@@ -102,6 +102,7 @@ def test_protocol_errors():
         "lcrs_shared",
         "lcrs_theta_local",
         "lcrs_theta_schedule",
+        "lcrs_robust",
         "sarsa_s",
         "sarsa_m",
         "sarsa",

@@ -52,6 +52,7 @@ REGISTRY: dict[str, AgentEntry] = {
             "LCRS, theta from the coverage S_t (theta_mode='schedule')",
             env={"theta_mode": "schedule"},
         ),
+        AgentEntry("lcrs_robust", "lcrs", "lcrs_robust", "LCRS on a belief over the noisy swept flag"),
         AgentEntry("sarsa_s", "lcrs", "sarsa_s", "SARSA, 54 states, no macros"),
         AgentEntry("sarsa_m", "lcrs", "sarsa_m", "SARSA with macros, 27 states (no alpha)"),
         AgentEntry("sarsa", "lcrs", "sarsa", "SARSA, 27 states, no macros"),
