@@ -80,7 +80,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         choices=(*STAGES, "all"),
         default="all",
         help="paper: LCRS, variants, heuristics, planners (experiments 1-3); deep: DQN and PPO; "
-        "sensitivity: the open choices (experiment 4); all: every stage in that order",
+        "sensitivity: the open choices (experiment 4); multi: several robots (experiment 5); adaptive: adaptive "
+        "theta (experiment 7); all: every stage in that order",
     )
     r.add_argument(
         "--env-arg", action="append", default=[], metavar="KEY=VALUE", help="a SweepField-v0 keyword for every run"

@@ -119,6 +119,9 @@ class Plan:
     """Experiment 5: teams of ``multi_robots`` robots of each of these, ``multi_trials`` trials, theta = 100 %."""
     multi_robots: tuple[int, ...] = (1, 2, 3, 4)
     multi_trials: int = 5
+    adaptive_agents: tuple[str, ...] = ("lcrs_theta_local", "lcrs_theta_schedule")
+    """Experiment 7: the adaptive-theta designs, the paper's protocol (``trials``, ``episodes``), against
+    experiment 1's theta = 100 % and best fixed theta."""
 
     @property
     def window(self) -> tuple[int, int]:
@@ -151,7 +154,9 @@ class Plan:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Plan:
         tuples = {
-            k: tuple(d[k]) for k in ("thetas", "readings", "sens_thetas", "multi_agents", "multi_robots") if k in d
+            k: tuple(d[k])
+            for k in ("thetas", "readings", "sens_thetas", "multi_agents", "multi_robots", "adaptive_agents")
+            if k in d
         }
         return cls(**{**d, **tuples})
 
@@ -209,7 +214,7 @@ def sensitivity_runs(plan: Plan) -> list[tuple[Reading, str, float, RunSpec]]:
     return out
 
 
-STAGES = ("paper", "deep", "sensitivity", "multi")
+STAGES = ("paper", "deep", "sensitivity", "multi", "adaptive")
 
 
 def team_spec(plan: Plan, agent: str, robots: int, trial: int) -> RunSpec:
@@ -222,7 +227,7 @@ def team_spec(plan: Plan, agent: str, robots: int, trial: int) -> RunSpec:
 
 def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
     """(setting label, run) per stage: 'paper' (experiments 1-3 without SB3), 'deep' (DQN, PPO),
-    'sensitivity' (experiment 4) and 'multi' (experiment 5, several robots)."""
+    'sensitivity' (experiment 4), 'multi' (experiment 5, several robots) and 'adaptive' (experiment 7)."""
     paper: list[tuple[str, RunSpec]] = []
     for theta in plan.thetas:
         paper += [(f"exp1 theta={theta:.2f}", lcrs_spec(plan, theta, t)) for t in range(plan.trials)]
@@ -254,7 +259,8 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
         for k in plan.multi_robots
         for t in range(plan.multi_trials)
     ]
-    return {"paper": paper, "deep": deep, "sensitivity": sens, "multi": multi}
+    adaptive = [(f"exp7 {a}", lcrs_spec(plan, 1.0, t, a)) for a in plan.adaptive_agents for t in range(plan.trials)]
+    return {"paper": paper, "deep": deep, "sensitivity": sens, "multi": multi, "adaptive": adaptive}
 
 
 # ---------------------------------------------------------------- analysis

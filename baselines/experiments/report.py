@@ -608,6 +608,75 @@ def experiment5(ctx: Context) -> list[str]:
     return md
 
 
+def experiment7(ctx: Context) -> list[str]:
+    """Experiment 7: adaptive theta (the paper's future work 1) against theta = 100 % and the best fixed theta."""
+    plan, (lo, hi) = ctx.plan, ctx.window
+    designs = {a: ctx.records([lcrs_spec(plan, 1.0, t, a) for t in range(plan.trials)]) for a in plan.adaptive_agents}
+    designs = {a: recs for a, recs in designs.items() if recs}
+    if not designs or not ctx.theta_rows or 1.0 not in ctx.by_theta:
+        return []
+    best = min(ctx.theta_rows, key=lambda r: r[1])
+    rows = {"theta = 100 %": ctx.by_theta[1.0], f"best fixed theta ({best[0]:.0%})": ctx.by_theta[best[0]]}
+    rows.update(designs)
+    stats = {}
+    for name, recs in rows.items():
+        per = [window_mean(r, lo, hi) for r in recs]
+        stats[name] = (float(np.mean(per)), float(np.std(per)), len(recs))
+    md = [
+        "## Experiment 7: adaptive theta (the paper's future work 1)",
+        "",
+        "The designs of docs/paper-notes.md (adaptive theta), each with the paper's protocol at theta = 100 % "
+        f"(its upper value), against experiment 1's fixed theta; mean steps over episodes {lo}-{hi - 1}.",
+        "",
+        "| agent | mean steps | std over trials | trials | / theta = 100 % |",
+        "| --- | ---: | ---: | ---: | ---: |",
+    ]
+    ref = stats["theta = 100 %"][0]
+    md += [f"| {n} | {m:.0f} | {s:.0f} | {k} | {m / ref:.2f} |" for n, (m, s, k) in stats.items()]
+    md.append("")
+    if 0.5 in ctx.by_theta:
+        plt = _pyplot()
+        fig, ax = plt.subplots(figsize=(6.5, 4))
+        lines = {"theta = 100 %": ctx.by_theta[1.0], **designs}
+        ratios = {n: fig5_ratio(recs, ctx.by_theta[0.5], lo, hi) for n, recs in lines.items()}
+        for n, ratio in ratios.items():
+            ax.plot([100 * m for m in FIG5_MARKS], [ratio[m] for m in FIG5_MARKS], marker="o", label=n)
+        ax.axhline(1.0, color="k", lw=0.8, ls="--")
+        ax.set_xlabel("sweeping rate S_t [%]")
+        ax.set_ylabel("steps / steps(theta=50%)")
+        ax.set_title("Fig. 5's ratio per design")
+        ax.legend()
+        fig.tight_layout()
+        save_figure(fig, ctx.figs / "exp7_ratio.png")
+        marks = [m for m in FIG5_MARKS if round(100 * m) % 10 == 0]
+        md += [
+            "![Experiment 7](figures/exp7_ratio.png)",
+            "",
+            "Fig. 5's ratio per design (mean steps to reach each S_t, divided by theta = 50 %'s):",
+            "",
+            "| agent | " + " | ".join(f"{m:.0%}" for m in marks) + " |",
+            "| --- |" + " ---: |" * len(marks),
+            *[f"| {n} | " + " | ".join(f"{r[m]:.2f}" for m in marks) + " |" for n, r in ratios.items()],
+            "",
+        ]
+    bm, bs, _ = stats[f"best fixed theta ({best[0]:.0%})"]
+    beat = [a for a in designs if bm - stats[a][0] > float(np.hypot(bs, stats[a][1]))]
+    verdict = (
+        f"{' and '.join(beat)} beat{'s' if len(beat) == 1 else ''} the best fixed theta by more than the spread"
+        if beat
+        else "no design beats the best fixed theta by more than the spread over trials"
+    )
+    md += [
+        f"Verdict: {verdict} (a design beats it when its mean is lower by more than the two stds combined, "
+        f"sqrt(s1^2 + s2^2)); "
+        + "; ".join(f"{a} {stats[a][0]:.0f} +- {stats[a][1]:.0f}" for a in designs)
+        + f", best fixed theta {bm:.0f} +- {bs:.0f}.",
+        "",
+    ]
+    ctx.findings.append(f"**Adaptive theta (experiment 7):** {verdict}.")
+    return md
+
+
 def cut_table(ctx: Context) -> list[str]:
     """Episodes cut by the time limit, over every run of the plan (shared runs counted once)."""
     cut: dict[str, list[int]] = {}
@@ -690,7 +759,8 @@ def build_report(run_dir: Path, dest: Path) -> str:
     load = functools.cache(partial(load_result, run_dir / "runs"))  # sections share runs: read each file once
     ctx = Context(plan, run_dir, figs, load, timing=timing)
     md = header(ctx, timing)
-    for section in (experiment1, experiment2, experiment3, fig6, experiment4, experiment5, cut_table, discussion):
+    sections = (experiment1, experiment2, experiment3, fig6, experiment4, experiment5, experiment7, cut_table)
+    for section in (*sections, discussion):
         md += section(ctx)
     text = "\n".join(md)
     write_text(dest / "REPRODUCTION.md", text)
