@@ -72,7 +72,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("reproduce", help="run the experiments (skips finished runs), then write the report")
-    r.add_argument("--quick", action="store_true", help="3 trials, theta in {0, 50, 100 %%}, 100 episodes")
+    r.add_argument(
+        "--quick",
+        action="store_true",
+        help="a first look: 2 trials, theta in {0, 50, 100 %%}, 100 episodes cut at 10 000 steps (about 3 min)",
+    )
     r.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
     r.add_argument("--ray", default=None, metavar="ADDR", help="run on Ray: 'auto', an address, or 'local'")
     r.add_argument(

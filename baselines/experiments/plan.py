@@ -164,18 +164,22 @@ class Plan:
 FULL = Plan()
 QUICK = Plan(
     name="quick",
-    trials=3,
+    trials=2,
     episodes=100,
     thetas=(0.0, 0.5, 1.0),
-    deep_trials=3,
-    deep_steps=30_000,
+    deep_trials=2,
+    deep_steps=20_000,
+    env_kwargs={"max_episode_steps": 10_000},
     readings=("default", "front_field=footprint"),
-    sens_trials=3,
+    sens_trials=2,
     sens_thetas=(0.0, 0.5, 1.0),
     multi_agents=("lcrs", "random_bounce"),
     multi_robots=(1, 2),
     multi_trials=2,
 )
+"""A first look in about 3 minutes on 2 cores: 2 trials, 100 episodes cut at 10 000 steps (the full plan's
+30 000 only ever cut the Heuristic, which never finishes), theta in {0, 50, 100 %}, one reading of each other
+stage."""
 
 
 def lcrs_spec(
