@@ -193,9 +193,14 @@ class SB3VecEnv(_vec_env_base()):
         obs, rewards, terminated, truncated, info = self.envs.step(self._actions)
         dones = terminated | truncated
         infos = self._per_env(info, dones)
-        for i in np.flatnonzero(dones):
-            infos[i]["terminal_observation"] = info["final_obs"][i]
-            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        for i, d in enumerate(infos):
+            d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        done = np.flatnonzero(dones)
+        if len(done):
+            fresh = self._per_env(info, None)  # the reset envs' first infos
+            for i in done:
+                infos[i]["terminal_observation"] = info["final_obs"][i]
+                self.reset_infos[i] = fresh[i]
         return obs, rewards.astype(np.float32), dones, infos
 
     def _per_env(self, info: dict[str, Any], dones: np.ndarray | None) -> list[dict[str, Any]]:
@@ -206,7 +211,7 @@ class SB3VecEnv(_vec_env_base()):
             src = final if dones is not None and dones[i] else info
             d = {}
             for k, v in src.items():
-                if not k.startswith("_") and k not in ("final_obs", "final_info"):
+                if not k.startswith("_") and isinstance(v, np.ndarray) and k != "final_obs":
                     x = v[i]
                     d[k] = x.item() if isinstance(x, np.generic) else x
             out.append(d)

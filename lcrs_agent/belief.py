@@ -5,10 +5,10 @@ and sensor noise ... We plan to introduce stochastic method into LCRS." Here the
 b_t = P(alpha_t = 1) from two sources and hands LCRS the state with alpha replaced by its estimate:
 
 * the prior pi_t, from what it swept itself (it knows its reward and its bumper): after a forward move that
-  was not blocked, the front field continues the field just swept, so pi_t = eps + (1 - 2 eps) (1 - r) / 2,
-  r the move's reward of eq. (3) ((1 - r) / 2 is the swept share of the move); after a blocked move the front
-  is the same blocked field, swept by definition: pi_t = 1 - eps; after a rotation it is a new field:
-  pi_t = 1/2;
+  was not blocked, the front field continues the field just swept, so pi_t = 1 - eps if that move's swept
+  share (1 - r) / 2 reached theta (r its reward of eq. 3; theta the env's fixed threshold) and eps if not;
+  after a blocked move the front is the same blocked field, swept by definition: pi_t = 1 - eps; after a
+  rotation it is a new field: pi_t = 1/2;
 * the noisy reading alpha~_t, flipped with probability p (``flip_prob``, the robot's known error rate):
   b_t = pi (1 - p) / (pi (1 - p) + (1 - pi) p) if alpha~ = 1, and pi p / (pi p + (1 - pi) (1 - p)) if
   alpha~ = 0 (Bayes' rule).
@@ -31,13 +31,13 @@ PRIOR_EPS = 0.1
 """eps of the prior: how far from certain what the robot swept itself makes it."""
 
 
-def prior(action: int | None, reward: float, collided: bool, eps: float = PRIOR_EPS) -> float:
+def prior(action: int | None, reward: float, collided: bool, theta: float = 1.0, eps: float = PRIOR_EPS) -> float:
     """pi_t after ``action`` (None: the episode's first step), its reward and whether it was blocked."""
     if action is None or action != 0:  # a new front field: no information
         return 0.5
-    if collided:
+    if collided or (1.0 - reward) / 2.0 >= theta - 1e-12:  # the move's own alpha, as eq. (2) would read it
         return 1.0 - eps
-    return eps + (1.0 - 2.0 * eps) * (1.0 - reward) / 2.0
+    return eps
 
 
 def posterior(pi: float, reading: int, p: float) -> float:
@@ -51,8 +51,9 @@ def posterior(pi: float, reading: int, p: float) -> float:
 class BeliefFlag(gym.Wrapper):
     """SweepField-v0's Discrete(54) observation with alpha replaced by the belief's estimate (module docstring).
 
-    ``belief`` (the last b_t) and ``estimate`` are kept for inspection; the wrapper draws only in
-    ``mode="sample"``, from its own generator seeded at ``reset(seed=...)``.
+    ``belief`` (the last b_t) is kept for inspection; the wrapper draws only in ``mode="sample"``, from its own
+    generator seeded at ``reset(seed=...)`` (the protocol seeds every episode). The robot is assumed to know
+    its flag's error rate ``flip_prob`` and its own gain exactly (the reward), even under ``motion_noise``.
     """
 
     def __init__(self, env: gym.Env, flip_prob: float, mode: str = "map") -> None:
@@ -61,6 +62,7 @@ class BeliefFlag(gym.Wrapper):
         if not (isinstance(space, gym.spaces.Discrete) and space.n == N_STATES):
             raise ValueError(f"BeliefFlag needs the Discrete({N_STATES}) observation, got {space}")
         self.flip_prob = check_real("flip_prob", flip_prob, 0.0, 0.5)
+        self.theta = env.unwrapped.config.theta
         self.mode = check_choice("mode", mode, ("map", "sample"))
         self.belief = 0.5
         self._rng = random.Random(0)
@@ -81,5 +83,5 @@ class BeliefFlag(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[int, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        pi = prior(int(action), float(reward), bool(info.get("collided", False)))
+        pi = prior(int(action), float(reward), bool(info.get("collided", False)), self.theta)
         return self._estimate(obs, pi), reward, terminated, truncated, info

@@ -94,7 +94,7 @@ class SweepConfig:
     theta_low: float = 0.5
     """'local': theta_t in a neighbourhood with nothing swept yet."""
     theta_radius: float | None = None
-    """'local': half the side of the window, px; None: ``far_range``."""
+    """'local': half the side of the window, px (>= 1, rounded to whole cells); None: ``far_range``."""
     theta_schedule: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.5, 0.75))
     """'schedule': (S_t from, theta) pairs, the first from 0, S_t rising: theta_t is the last pair's whose S_t
     has been reached."""
@@ -191,7 +191,7 @@ class SweepConfig:
         check_choice("theta_mode", self.theta_mode, THETA_MODES)
         set_(self, "theta_low", check_real("theta_low", self.theta_low, 0.0, 1.0))
         if self.theta_radius is not None:
-            set_(self, "theta_radius", check_real("theta_radius", self.theta_radius, 0.0, lo_open=True))
+            set_(self, "theta_radius", check_real("theta_radius", self.theta_radius, 1.0))
         try:
             pairs = tuple((float(s), float(t)) for s, t in self.theta_schedule)
         except (TypeError, ValueError):

@@ -177,7 +177,7 @@ class Body:
         self.scale = tuple(geometry.step_scale(h) for h in range(8))
         self.sensor_offset = float(r) if cfg.sensor_model == "ray" else 0.0  # ray: from the centre to the edge
         self.strip_depth = tuple(int(cfg.far_range // s) for s in self.scale)
-        self.theta_radius = int(cfg.far_range if cfg.theta_radius is None else cfg.theta_radius)
+        self.theta_radius = round(cfg.far_range if cfg.theta_radius is None else cfg.theta_radius)
         front, upto = [], []
         for h, (m, mf) in enumerate(zip(self.moves, self.move_flat, strict=True)):
             if cfg.front_field == "crescent":  # what the move adds to the current footprint

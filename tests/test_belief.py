@@ -16,8 +16,10 @@ TINY = {"field_size": 160, "n_obstacles": 3, "obstacle_size": (15, 30), "layout_
 def test_prior_and_posterior_by_hand():
     assert prior(None, 0.0, False) == 0.5 and prior(1, -1.0, False) == 0.5  # a new front field
     assert prior(0, 1.0, False) == pytest.approx(0.1)  # a fresh move: the next front is likely unswept
-    assert prior(0, -1.0, False) == pytest.approx(0.9)  # all swept
-    assert prior(0, 0.0, False) == pytest.approx(0.5)
+    assert prior(0, -1.0, False) == pytest.approx(0.9)  # all swept: at theta = 100 % alpha was 1
+    assert prior(0, 0.0, False) == pytest.approx(0.1)  # half swept: alpha 0 at theta = 100 %,
+    assert prior(0, 0.0, False, theta=0.5) == pytest.approx(0.9)  # 1 at 50 %
+    assert prior(0, 1.0, False, theta=0.0) == pytest.approx(0.9)  # at theta = 0 alpha is always 1
     assert prior(0, -1.0, True) == pytest.approx(0.9)  # blocked: the same field, swept by definition
     # Bayes: pi = 0.1, reading 1, p = 0.3: 0.1 * 0.7 / (0.07 + 0.9 * 0.3) = 0.07 / 0.34
     assert posterior(0.1, 1, 0.3) == pytest.approx(0.07 / 0.34)

@@ -60,7 +60,7 @@ def test_theta_keywords_are_checked():
     for bad, msg in [
         ({"theta_mode": "auto"}, "theta_mode must be one of"),
         ({"theta_low": 1.5}, "theta_low"),
-        ({"theta_radius": 0}, "theta_radius"),
+        ({"theta_radius": 0.5}, "theta_radius"),
         ({"theta_schedule": ((0.1, 1.0),)}, "start at 0"),
         ({"theta_schedule": ((0.0, 1.0), (0.5, 1.2))}, r"theta_schedule\[1\] theta"),
         ({"theta_schedule": "fast"}, "pairs"),

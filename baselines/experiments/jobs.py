@@ -56,6 +56,9 @@ class RunSpec:
         fields = asdict(self)
         if fields["budget_factor"] == 1.0:  # the keys of runs from before the field existed stay valid
             del fields["budget_factor"]
+        agent_env = entry(self.agent).env
+        if agent_env:  # the env keywords an agent brings decide its results too (the adaptive-theta LCRS)
+            fields["agent_env"] = agent_env
         return json.loads(json.dumps({**fields, "version": RESULT_VERSION}, sort_keys=True))
 
     @property

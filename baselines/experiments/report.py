@@ -616,29 +616,36 @@ def experiment7(ctx: Context) -> list[str]:
     if not designs or not ctx.theta_rows or 1.0 not in ctx.by_theta:
         return []
     best = min(ctx.theta_rows, key=lambda r: r[1])
-    rows = {"theta = 100 %": ctx.by_theta[1.0], f"best fixed theta ({best[0]:.0%})": ctx.by_theta[best[0]]}
-    rows.update(designs)
-    stats = {}
-    for name, recs in rows.items():
-        per = [window_mean(r, lo, hi) for r in recs]
-        stats[name] = (float(np.mean(per)), float(np.std(per)), len(recs))
+    best_name = "theta = 100 %" if best[0] == 1.0 else f"best fixed theta ({best[0]:.0%})"
+    rows = {"theta = 100 %": ctx.by_theta[1.0], best_name: ctx.by_theta[best[0]], **designs}
+
+    def cut(recs: list[TrialRecord]) -> float:
+        eps = [e for r in recs for e in r.episodes[lo:hi]]
+        return sum(not e.get("terminated", True) for e in eps) / len(eps)
+
     md = [
         "## Experiment 7: adaptive theta (the paper's future work 1)",
         "",
         "The designs of docs/paper-notes.md (adaptive theta), each with the paper's protocol at theta = 100 % "
-        f"(its upper value), against experiment 1's fixed theta; mean steps over episodes {lo}-{hi - 1}.",
+        f"(its upper value), against experiment 1's fixed theta; mean steps over episodes {lo}-{hi - 1} "
+        "(a cut episode counts with the time limit's steps).",
         "",
-        "| agent | mean steps | std over trials | trials | / theta = 100 % |",
-        "| --- | ---: | ---: | ---: | ---: |",
+        "| agent | mean steps | std over trials | trials | / theta = 100 % | episodes cut |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
     ]
-    ref = stats["theta = 100 %"][0]
-    md += [f"| {n} | {m:.0f} | {s:.0f} | {k} | {m / ref:.2f} |" for n, (m, s, k) in stats.items()]
+    per = {n: {r.trial: window_mean(r, lo, hi) for r in recs} for n, recs in rows.items()}
+    ref = float(np.mean(list(per["theta = 100 %"].values())))
+    for n, recs in rows.items():
+        v = list(per[n].values())
+        md.append(f"| {n} | {np.mean(v):.0f} | {np.std(v):.0f} | {len(v)} | {np.mean(v) / ref:.2f} | {cut(recs):.1%} |")
     md.append("")
     if 0.5 in ctx.by_theta:
         plt = _pyplot()
         fig, ax = plt.subplots(figsize=(6.5, 4))
-        lines = {"theta = 100 %": ctx.by_theta[1.0], **designs}
-        ratios = {n: fig5_ratio(recs, ctx.by_theta[0.5], lo, hi) for n, recs in lines.items()}
+        ratios = {
+            n: fig5_ratio(recs, ctx.by_theta[0.5], lo, hi)
+            for n, recs in {"theta = 100 %": rows["theta = 100 %"], **designs}.items()
+        }
         for n, ratio in ratios.items():
             ax.plot([100 * m for m in FIG5_MARKS], [ratio[m] for m in FIG5_MARKS], marker="o", label=n)
         ax.axhline(1.0, color="k", lw=0.8, ls="--")
@@ -659,18 +666,27 @@ def experiment7(ctx: Context) -> list[str]:
             *[f"| {n} | " + " | ".join(f"{r[m]:.2f}" for m in marks) + " |" for n, r in ratios.items()],
             "",
         ]
-    bm, bs, _ = stats[f"best fixed theta ({best[0]:.0%})"]
-    beat = [a for a in designs if bm - stats[a][0] > float(np.hypot(bs, stats[a][1]))]
+    # Paired over trials (trial i: layout i on both sides): a design beats the best fixed theta when its mean
+    # gain is larger than the gains' std over trials, with at least 3 trials finished on both sides.
+    lines, beat = [], []
+    for a in designs:
+        common = sorted(set(per[a]) & set(per[best_name]))
+        if len(common) < 3:
+            lines.append(f"{a}: {len(common)} trials on both sides, too few to judge")
+            continue
+        gain = np.array([per[best_name][t] - per[a][t] for t in common])
+        lines.append(f"{a}: {gain.mean():+.0f} steps a trial (std {gain.std(ddof=1):.0f}, {len(common)} trials)")
+        if gain.mean() > gain.std(ddof=1):
+            beat.append(a)
     verdict = (
-        f"{' and '.join(beat)} beat{'s' if len(beat) == 1 else ''} the best fixed theta by more than the spread"
+        f"{' and '.join(beat)} beat{'s' if len(beat) == 1 else ''} the best fixed theta ({best[0]:.0%}) by more "
+        "than the spread over trials"
         if beat
-        else "no design beats the best fixed theta by more than the spread over trials"
+        else f"no design beats the best fixed theta ({best[0]:.0%}) by more than the spread over trials"
     )
     md += [
-        f"Verdict: {verdict} (a design beats it when its mean is lower by more than the two stds combined, "
-        f"sqrt(s1^2 + s2^2)); "
-        + "; ".join(f"{a} {stats[a][0]:.0f} +- {stats[a][1]:.0f}" for a in designs)
-        + f", best fixed theta {bm:.0f} +- {bs:.0f}.",
+        f"Verdict: {verdict}. Gain over the best fixed theta, paired by trial (a design beats it when the mean "
+        f"gain exceeds the gains' std over trials): {'; '.join(lines)}.",
         "",
     ]
     ctx.findings.append(f"**Adaptive theta (experiment 7):** {verdict}.")
@@ -682,7 +698,7 @@ def cut_table(ctx: Context) -> list[str]:
     cut: dict[str, list[int]] = {}
     seen: set[str] = set()
     runs = plan_runs(ctx.plan)
-    for label, spec in runs["paper"] + runs["deep"]:
+    for label, spec in runs["paper"] + runs["deep"] + runs["adaptive"]:
         rec = ctx.load(spec.key)
         if rec is None or spec.key in seen:
             continue
