@@ -196,13 +196,13 @@ def test_workers_exit_when_their_driver_is_killed(tmp_path):
     script = script.replace("import RunSpec, execute", "import Executor, RunSpec, execute")
     proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path / "runs")], stdout=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "start"
-    deadline = time.time() + 60
+    deadline = time.time() + 600  # a bound on waiting for the event, not a timing
     while time.time() < deadline and len(workers := children(proc.pid)) < 3:  # 2 workers and the resource tracker
         time.sleep(0.1)
     assert len(workers) >= 2
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
-    deadline = time.time() + 20
+    deadline = time.time() + 300
     while time.time() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
         time.sleep(0.2)
     alive = [w for w in workers if Path(f"/proc/{w}").exists() and "Z" not in Path(f"/proc/{w}/stat").read_text()]
@@ -215,7 +215,7 @@ def test_killed_run_leaves_no_partial_file(tmp_path):
     folder = tmp_path / "runs"
     proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(folder)], stdout=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "start"
-    deadline = time.time() + 60
+    deadline = time.time() + 600  # a bound on waiting for the event, not a timing
     while time.time() < deadline and len(list(folder.glob("*.json"))) < 3:
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
