@@ -35,6 +35,11 @@ TINY = Plan(
     multi_agents=("lcrs", "random_bounce"),
     multi_robots=(1, 2),
     multi_trials=1,
+    noise_agents=("lcrs", "lcrs_robust", "random_bounce"),
+    noise_trials=1,
+    noise_flips=(0.0, 0.2),
+    noise_motion=(1.0,),
+    noise_sensor=(),
 )
 
 
@@ -103,17 +108,26 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     timing = json.loads((out / "timing.json").read_text())
     # paper: 6 LCRS, 6 more variants (LCRS at 100 % is shared), 2 x (2 heuristics + 2 planners); deep: 2;
     # sensitivity: the default reading's runs are experiments 1-3's, the other reading's 3 + 3 + RandomBounce are new;
-    # multi: teams of one are experiments 1-3's runs, teams of two new; adaptive: 2 designs x 2 trials.
-    assert [t["new_runs"] for t in timing] == [20, 2, 7, 2, 4, 0, 0, 0, 0, 0]
+    # multi: teams of one are experiments 1-3's runs, teams of two new; adaptive: 2 designs x 2 trials;
+    # noise: 3 agents x 3 settings x 1 trial, of which lcrs and random_bounce without noise are experiment 1-3's.
+    assert [t["new_runs"] for t in timing] == [20, 2, 7, 2, 4, 7, 0, 0, 0, 0, 0, 0]
 
     text = build_report(out, tmp_path / "docs")
-    for fig in ("fig4_theta.png", "fig5_ratio.png", "fig6_field.png", "fig9_steps.png", "exp7_ratio.png"):
+    for fig in (
+        "fig4_theta.png",
+        "fig5_ratio.png",
+        "fig6_field.png",
+        "fig9_steps.png",
+        "exp7_ratio.png",
+        "exp8_flip.png",
+    ):
         assert (tmp_path / "docs" / "figures" / fig).stat().st_size > 1000
     assert "| lcrs |" in text and "| 4490 |" in text and "Spearman" in text
     assert "| ba_star |" in text and "| spiral_stc |" in text and "coverage_steps.png" in text
     assert "| default |" in text and "| front_field=footprint |" in text and "**front_field=footprint**" in text
     assert "| lcrs | 2 |" in text and "| random_bounce | 2 |" in text and "multi_speedup.png" in text
     assert "## Experiment 7: adaptive theta" in text and "| lcrs_theta_local |" in text and "Verdict: " in text
+    assert "## Experiment 8: noise" in text and "| lcrs_robust |" in text and "flip 0.20" in text
     assert (tmp_path / "docs" / "REPRODUCTION.md").read_text() == text
     assert "have no result yet" not in text
 

@@ -85,7 +85,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="all",
         help="paper: LCRS, variants, heuristics, planners (experiments 1-3); deep: DQN and PPO; "
         "sensitivity: the open choices (experiment 4); multi: several robots (experiment 5); adaptive: adaptive "
-        "theta (experiment 7); all: every stage in that order",
+        "theta (experiment 7); noise: the agents under noise, and the noise-robust LCRS (experiment 8); all: every "
+        "stage in that order",
     )
     r.add_argument(
         "--env-arg", action="append", default=[], metavar="KEY=VALUE", help="a SweepField-v0 keyword for every run"

@@ -122,6 +122,14 @@ class Plan:
     adaptive_agents: tuple[str, ...] = ("lcrs_theta_local", "lcrs_theta_schedule")
     """Experiment 7: the adaptive-theta designs, the paper's protocol (``trials``, ``episodes``), against
     experiment 1's theta = 100 % and best fixed theta."""
+    noise_agents: tuple[str, ...] = ("lcrs", "lcrs_robust", "sarsa_s", "ppo", "random_bounce", "ba_star")
+    """Experiment 8: these agents under each noise setting, ``noise_trials`` trials, theta = 100 %; PPO trains on
+    the steps of the LCRS run of its trial and setting (the planners take the true pose from info)."""
+    noise_trials: int = 5
+    noise_flips: tuple[float, ...] = (0.0, 0.05, 0.1, 0.2, 0.3)
+    noise_motion: tuple[float, ...] = (1.0, 2.0)
+    """``motion_noise`` levels (a number s: step-length std s px and heading std s degrees)."""
+    noise_sensor: tuple[float, ...] = (5.0,)
 
     @property
     def window(self) -> tuple[int, int]:
@@ -155,7 +163,18 @@ class Plan:
     def from_dict(cls, d: dict[str, Any]) -> Plan:
         tuples = {
             k: tuple(d[k])
-            for k in ("thetas", "readings", "sens_thetas", "multi_agents", "multi_robots", "adaptive_agents")
+            for k in (
+                "thetas",
+                "readings",
+                "sens_thetas",
+                "multi_agents",
+                "multi_robots",
+                "adaptive_agents",
+                "noise_agents",
+                "noise_flips",
+                "noise_motion",
+                "noise_sensor",
+            )
             if k in d
         }
         return cls(**{**d, **tuples})
@@ -176,6 +195,11 @@ QUICK = Plan(
     multi_agents=("lcrs", "random_bounce"),
     multi_robots=(1, 2),
     multi_trials=2,
+    noise_agents=("lcrs", "lcrs_robust"),
+    noise_trials=2,
+    noise_flips=(0.2,),
+    noise_motion=(),
+    noise_sensor=(),
 )
 """A first look in about 3 minutes on 2 cores: 2 trials, 100 episodes cut at 10 000 steps (the full plan's
 30 000 only ever cut the Heuristic, which never finishes), theta in {0, 50, 100 %}, one reading of each other
@@ -218,7 +242,31 @@ def sensitivity_runs(plan: Plan) -> list[tuple[Reading, str, float, RunSpec]]:
     return out
 
 
-STAGES = ("paper", "deep", "sensitivity", "multi", "adaptive")
+STAGES = ("paper", "deep", "sensitivity", "multi", "adaptive", "noise")
+
+
+def noise_settings(plan: Plan) -> dict[str, dict[str, Any]]:
+    """Experiment 8's settings by name: the env keywords each adds (none for the noise-free one, whose runs are
+    then experiments 1-3's)."""
+    out: dict[str, dict[str, Any]] = {}
+    for p in plan.noise_flips:
+        out[f"flip {p:.2f}"] = {"swept_flip_prob": p} if p else {}
+    for m in plan.noise_motion:
+        out[f"motion {m:g}"] = {"motion_noise": m}
+    for s in plan.noise_sensor:
+        out[f"sensor {s:g}"] = {"sensor_noise": s}
+    return out
+
+
+def noise_spec(plan: Plan, agent: str, setting: dict[str, Any], trial: int) -> RunSpec:
+    """One run of experiment 8: ``agent`` at theta = 100 % under ``setting``'s noise."""
+    env = {**plan.env_kwargs, **setting, "theta": 1.0}
+    if agent in DEEP:
+        budget = None if plan.deep_steps else noise_spec(plan, "lcrs", setting, trial).key
+        return RunSpec(agent, trial, plan.episodes, env, budget_from=budget, sb3_steps=plan.deep_steps)
+    if not setting and agent in VARIANTS:  # the noise-free runs are experiments 1-2's
+        return lcrs_spec(plan, 1.0, trial, agent)
+    return RunSpec(agent, trial, plan.episodes, env)
 
 
 def team_spec(plan: Plan, agent: str, robots: int, trial: int) -> RunSpec:
@@ -231,7 +279,8 @@ def team_spec(plan: Plan, agent: str, robots: int, trial: int) -> RunSpec:
 
 def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
     """(setting label, run) per stage: 'paper' (experiments 1-3 without SB3), 'deep' (DQN, PPO),
-    'sensitivity' (experiment 4), 'multi' (experiment 5, several robots) and 'adaptive' (experiment 7)."""
+    'sensitivity' (experiment 4), 'multi' (experiment 5, several robots), 'adaptive' (experiment 7) and
+    'noise' (experiment 8)."""
     paper: list[tuple[str, RunSpec]] = []
     for theta in plan.thetas:
         paper += [(f"exp1 theta={theta:.2f}", lcrs_spec(plan, theta, t)) for t in range(plan.trials)]
@@ -264,7 +313,26 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
         for t in range(plan.multi_trials)
     ]
     adaptive = [(f"exp7 {a}", lcrs_spec(plan, 1.0, t, a)) for a in plan.adaptive_agents for t in range(plan.trials)]
-    return {"paper": paper, "deep": deep, "sensitivity": sens, "multi": multi, "adaptive": adaptive}
+    noise = [
+        (f"exp8 {a} {name}", noise_spec(plan, a, setting, t))
+        for name, setting in noise_settings(plan).items()
+        for a in plan.noise_agents
+        for t in range(plan.noise_trials)
+    ]
+    if any(a in DEEP for a in plan.noise_agents):  # the LCRS runs the SB3 budgets come from
+        noise += [
+            (f"exp8 budget {name}", noise_spec(plan, "lcrs", setting, t))
+            for name, setting in noise_settings(plan).items()
+            for t in range(plan.noise_trials)
+        ]
+    return {
+        "paper": paper,
+        "deep": deep,
+        "sensitivity": sens,
+        "multi": multi,
+        "adaptive": adaptive,
+        "noise": noise,
+    }
 
 
 # ---------------------------------------------------------------- analysis

@@ -31,6 +31,8 @@ from baselines.experiments.plan import (
     fig5_ratio,
     heuristic_spec,
     lcrs_spec,
+    noise_settings,
+    noise_spec,
     plan_runs,
     spearman,
     team_spec,
@@ -693,6 +695,79 @@ def experiment7(ctx: Context) -> list[str]:
     return md
 
 
+def experiment8(ctx: Context) -> list[str]:
+    """Experiment 8: the agents under a noisy swept flag, motion noise and sensor noise; lcrs_robust against lcrs."""
+    plan, (lo, hi) = ctx.plan, ctx.window
+    settings = noise_settings(plan)
+    cells: dict[str, dict[str, dict[int, tuple[float, float]]]] = {}
+    for a in plan.noise_agents:
+        for name, setting in settings.items():
+            recs = ctx.records([noise_spec(plan, a, setting, t) for t in range(plan.noise_trials)])
+            done = {
+                r.trial: (window_mean(r, lo, hi), float(np.mean([e["terminated"] for e in r.episodes[lo:hi]])))
+                for r in recs
+            }
+            if done:
+                cells.setdefault(a, {})[name] = done
+    if not cells:
+        return []
+    names = list(settings)
+    md = [
+        "## Experiment 8: noise (the paper's future work 3)",
+        "",
+        f"Each agent at theta = 100 % under each noise setting, {plan.noise_trials} trials (trial i: layout seed "
+        f"i), mean steps to the goal over episodes {lo}-{hi - 1} (SB3: its training episodes there), then over "
+        "trials, with the share of those episodes that reached the goal. The planners take the robot's true pose "
+        "from info (the env offers no dead-reckoned one), so motion noise moves them off their lattice but never "
+        "misleads them about where they are.",
+        "",
+        "| agent | " + " | ".join(names) + " |",
+        "| --- |" + " ---: |" * len(names),
+    ]
+    for a, by in cells.items():
+        row = []
+        for n in names:
+            v = list(by.get(n, {}).values())
+            row.append(f"{np.mean([x[0] for x in v]):.0f} ({np.mean([x[1] for x in v]):.0%})" if v else "-")
+        md.append(f"| {a} | " + " | ".join(row) + " |")
+    md.append("")
+    flips = [(p, f"flip {p:.2f}") for p in plan.noise_flips]
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for a, by in cells.items():
+        pts = [(p, np.mean([x[0] for x in by[n].values()])) for p, n in flips if n in by]
+        if pts:
+            ax.plot([100 * p for p, _ in pts], [m for _, m in pts], marker="o", label=a)
+    ax.set_xlabel("swept_flip_prob [%]")
+    ax.set_ylabel(f"mean steps, episodes {lo}-{hi - 1}")
+    ax.set_yscale("log")
+    ax.set_title("Experiment 8: steps against the flag's flip probability")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, ctx.figs / "exp8_flip.png")
+    md += ["![Experiment 8](figures/exp8_flip.png)", ""]
+    if "lcrs" in cells and "lcrs_robust" in cells:
+        helps, lines = [], []
+        for p, n in flips:
+            a, b = cells["lcrs"].get(n, {}), cells["lcrs_robust"].get(n, {})
+            common = sorted(set(a) & set(b))
+            if p == 0 or len(common) < 3:
+                continue
+            gain = np.array([a[t][0] - b[t][0] for t in common])
+            lines.append(f"p = {p:.2f}: {gain.mean():+.0f} steps a trial (std {gain.std(ddof=1):.0f})")
+            if gain.mean() > gain.std(ddof=1):
+                helps.append(p)
+        verdict = (
+            f"lcrs_robust beats lcrs by more than the spread over trials at flip probability "
+            f"{', '.join(f'{p:.2f}' for p in helps)}, and not at the others measured"
+            if helps
+            else "lcrs_robust does not beat lcrs by more than the spread over trials at any flip probability measured"
+        )
+        md += [f"Verdict: {verdict}. Gain of lcrs_robust over lcrs, paired by trial: {'; '.join(lines)}.", ""]
+        ctx.findings.append(f"**A noise-robust LCRS (experiment 8):** {verdict}.")
+    return md
+
+
 def cut_table(ctx: Context) -> list[str]:
     """Episodes cut by the time limit, over every run of the plan (shared runs counted once)."""
     cut: dict[str, list[int]] = {}
@@ -775,7 +850,8 @@ def build_report(run_dir: Path, dest: Path) -> str:
     load = functools.cache(partial(load_result, run_dir / "runs"))  # sections share runs: read each file once
     ctx = Context(plan, run_dir, figs, load, timing=timing)
     md = header(ctx, timing)
-    sections = (experiment1, experiment2, experiment3, fig6, experiment4, experiment5, experiment7, cut_table)
+    sections = (experiment1, experiment2, experiment3, fig6, experiment4, experiment5, experiment7, experiment8)
+    sections += (cut_table,)
     for section in (*sections, discussion):
         md += section(ctx)
     text = "\n".join(md)
