@@ -29,6 +29,8 @@ def configs(draw) -> dict:
         "sensor_model": draw(st.sampled_from(["band", "ray"])),
         "obs_mode": draw(st.sampled_from(["discrete", "features", "egocentric"])),
         "coverage_goal": draw(st.sampled_from([0.3, 0.6, 0.8])),
+        "layout_family": draw(st.sampled_from(["rects", "rects", "rooms", "corridors", "clutter", "floorplans"])),
+        "theta_mode": draw(st.sampled_from(["fixed", "fixed", "local", "schedule"])),
         "min_working_fraction": 0.05,
         "max_layout_attempts": 200,
     }
