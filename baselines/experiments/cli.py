@@ -75,7 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     r.add_argument(
         "--quick",
         action="store_true",
-        help="a first look: 2 trials, theta in {0, 50, 100 %%}, 100 episodes cut at 10 000 steps (about 3 min)",
+        help="a first look: 2 trials, theta in {0, 50, 100 %%}, 60 episodes cut at 10 000 steps (about 2 min)",
     )
     r.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
     r.add_argument("--ray", default=None, metavar="ADDR", help="run on Ray: 'auto', an address, or 'local'")

@@ -184,7 +184,7 @@ FULL = Plan()
 QUICK = Plan(
     name="quick",
     trials=2,
-    episodes=100,
+    episodes=60,
     thetas=(0.0, 0.5, 1.0),
     deep_trials=2,
     deep_steps=20_000,
@@ -201,7 +201,7 @@ QUICK = Plan(
     noise_motion=(),
     noise_sensor=(),
 )
-"""A first look in about 3 minutes on 2 cores: 2 trials, 100 episodes cut at 10 000 steps (the full plan's
+"""A first look in under 3 minutes on 2 cores: 2 trials, 60 episodes cut at 10 000 steps (the full plan's
 30 000 only ever cut the Heuristic, which never finishes), theta in {0, 50, 100 %}, one reading of each other
 stage."""
 
