@@ -175,6 +175,7 @@ class Body:
         self.footprint = _relative(geometry.flat_offsets(geometry.disk_offsets(r), stride))
         self.gain_max = tuple(len(geometry.crescent_offsets(r, m)) for m in self.moves)
         self.scale = tuple(geometry.step_scale(h) for h in range(8))
+        self.sensor_scales = tuple(tuple(self.scale[d] for d in sensors.directions(h)) for h in range(8))
         self.sensor_offset = float(r) if cfg.sensor_model == "ray" else 0.0  # ray: from the centre to the edge
         self.strip_depth = tuple(int(cfg.far_range // s) for s in self.scale)
         self.theta_radius = round(cfg.far_range if cfg.theta_radius is None else cfg.theta_radius)
@@ -415,7 +416,8 @@ class Field:
         """Lattice cell steps the front, left and right sensors of robot ``i`` read (other robots included)."""
         cell, n = self.cell[i], self.ncells
         dirs = sensors.directions(self.heading[i])
-        ks = [self.sensor.item(d * n + cell) for d in dirs]
+        item = self.sensor.item
+        ks = [item(dirs[0] * n + cell), item(dirs[1] * n + cell), item(dirs[2] * n + cell)]
         if self.n > 1:
             kind = self.body.sensor_kind
             ks = [min(k, self._robot_step(i, d, kind)) for k, d in zip(ks, dirs, strict=True)]
@@ -483,15 +485,17 @@ class Field:
         """
         cfg, body = self.config, self.body
         steps = self.sensor_steps(i)
-        dirs = sensors.directions(self.heading[i])
-        d = [sensors.distance(k, body.scale[h], body.sensor_offset) for k, h in zip(steps, dirs, strict=True)]
+        (sf, sl, sr), off = body.sensor_scales[self.heading[i]], body.sensor_offset
+        distance, reading = sensors.distance, sensors.reading
+        d = [distance(steps[0], sf, off), distance(steps[1], sl, off), distance(steps[2], sr, off)]
         if cfg.sensor_noise:
             noise = rng.normal(0.0, cfg.sensor_noise, size=3)
             d = [d[k] + float(noise[k]) for k in range(3)]
         cr, fr = cfg.close_range, cfg.far_range
-        rf, rl, rr = (sensors.reading(x, cr, fr) for x in d)
+        rf, rl, rr = reading(d[0], cr, fr), reading(d[1], cr, fr), reading(d[2], cr, fr)
         fs = self.front_swept(i)
-        alpha = 1 if fs >= self.theta(i) else 0  # eq. (2)
+        theta = cfg.theta if cfg.theta_mode == "fixed" else self.theta(i)
+        alpha = 1 if fs >= theta else 0  # eq. (2)
         misread = bool(cfg.swept_flip_prob) and rng.random() < cfg.swept_flip_prob
         if misread:
             alpha = 1 - alpha
