@@ -277,6 +277,12 @@ class Field:
             self.owner = np.full(self.ncells, -1, dtype=np.int8)
             self.shared = np.zeros(self.ncells, dtype=bool)
 
+    def use_layout(self, lay: Layout, seed: int) -> None:
+        """The layout of the next episode, and its seed for ``info`` (tables derived only when it changes)."""
+        if lay is not self.layout:
+            self.set_layout(lay)
+        self.layout_seed = seed
+
     def _derive(self) -> None:
         """What follows from the layout and the configuration (rebuilt, not pickled)."""
         lay = self.layout
@@ -447,8 +453,6 @@ class Field:
     def theta(self, i: int) -> float:
         """theta_t of eq. (2) for robot ``i`` now (:func:`theta_at`)."""
         cfg = self.config
-        if cfg.theta_mode == "fixed":
-            return cfg.theta
         local = 0.0
         if cfg.theta_mode == "local":
             local = local_swept_share(self.state, self.layout.shape, self.cell[i], self.body.theta_radius)

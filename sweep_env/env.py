@@ -58,11 +58,8 @@ class SweepFieldEnv(gym.Env):
         super().reset(seed=seed)
         cfg = self.config
         layout_seed = episode_seed(cfg, self.np_random, options)
-        lay = self.pinned or seeded_layout(cfg, layout_seed)
-        if lay is not self.layout:
-            self.layout = lay
-            self.field.set_layout(lay)
-        self.field.layout_seed = layout_seed
+        self.layout = self.pinned or seeded_layout(cfg, layout_seed)
+        self.field.use_layout(self.layout, layout_seed)
         f = self.field
         row, col = self.layout.start
         if self.ego is not None:

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from sweep_env import geometry
-from sweep_env.config import TRAIN_SEEDS, SweepConfig
+from sweep_env.config import MAX_LAYOUT_SEED, TRAIN_SEEDS, SweepConfig, check_int
 
 OBSTACLE_PLACEMENT_TRIES = 100  # per obstacle, before the request is declared impossible
 
@@ -317,8 +317,6 @@ def reset_layout_seed(cfg: SweepConfig, options: dict[str, Any] | None, allowed:
         return None
     if cfg.obstacle_grid is not None or cfg.layout_seed is not None:
         raise ValueError("reset options: layout_seed chooses the layout of an unpinned env, but this env is pinned")
-    from sweep_env.config import MAX_LAYOUT_SEED, check_int
-
     return check_int("reset options: layout_seed", options["layout_seed"], 0, MAX_LAYOUT_SEED)
 
 

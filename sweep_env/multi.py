@@ -91,11 +91,8 @@ class SweepFieldParallelEnv(ParallelEnv):
             self.np_random, _ = seeding.np_random(seed)
         cfg = self.config
         layout_seed = episode_seed(cfg, self.np_random, options, allowed=tuple(options or ()))
-        lay = self.pinned or seeded_layout(cfg, layout_seed)
-        if lay is not self.layout:
-            self.layout = lay
-            self.field.set_layout(lay)
-        self.field.layout_seed = layout_seed
+        self.layout = self.pinned or seeded_layout(cfg, layout_seed)
+        self.field.use_layout(self.layout, layout_seed)
         f = self.field
         for ego in self.egos:
             ego.reset(self.layout, f.body)

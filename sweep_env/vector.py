@@ -75,21 +75,26 @@ class SweepFieldVectorEnv(VectorEnv):
         self.render_mode = render_mode
         self.config = cfg = config_from(kwargs)
         self.metadata = {**self.metadata, "render_fps": cfg.render_fps, "autoreset_mode": self.autoreset_mode}
-        self.single_observation_space = observations.observation_space(cfg)
-        self.single_action_space = spaces.Discrete(3)
-        self.observation_space = batch_space(self.single_observation_space, n)
-        self.action_space = batch_space(self.single_action_space, n)
+        self._derive()
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
         self.pinned: Layout | None = pinned_layout(cfg)
         self.layouts: list[Layout | None] = [self.pinned] * n
         self._allocated = False
         self._autoreset = np.zeros(n, dtype=bool)
-        # Every info key is present in every env: one read-only all-True mask serves as each "_key" mask.
-        self._all = np.ones(n, dtype=bool)
-        self._all.flags.writeable = False
         self.egos = [observations.EgoMaps(cfg) for _ in range(n)] if cfg.obs_mode == "egocentric" else None
 
     # ------------------------------------------------------------------ setup
+    def _derive(self) -> None:
+        """The spaces and the info mask, which follow from the configuration (made again, not pickled)."""
+        n = self.num_envs
+        self.single_observation_space = observations.observation_space(self.config)
+        self.single_action_space = spaces.Discrete(3)
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        # Every info key is present in every env: one read-only all-True mask serves as each "_key" mask.
+        self._all = np.ones(n, dtype=bool)
+        self._all.flags.writeable = False
+
     def _allocate(self, lay: Layout) -> None:
         """Arrays for all envs, shaped by the first layout (every layout of a config has the same shape)."""
         n, cfg = self.num_envs, self.config
@@ -158,17 +163,8 @@ class SweepFieldVectorEnv(VectorEnv):
 
     def __getstate__(self) -> dict[str, Any]:
         """The keywords, generators, layouts and per-env state; the swept map as bits. Views and tables go."""
-        keep = (
-            "num_envs",
-            "max_episode_steps",
-            "render_mode",
-            "autoreset_mode",
-            "config",
-            "metadata",
-            "_rngs",
-            "pinned",
-        )
-        keep += ("layouts",)
+        keep = ("num_envs", "max_episode_steps", "render_mode", "autoreset_mode", "config", "metadata", "_rngs")
+        keep += ("pinned", "layouts")
         state = {k: self.__dict__[k] for k in keep}
         state.update(_autoreset=self._autoreset.copy(), egos=self.egos, _allocated=self._allocated)
         if self._allocated:
@@ -180,13 +176,7 @@ class SweepFieldVectorEnv(VectorEnv):
         dynamic, bits = state.pop("dynamic", None), state.pop("swept_bits", None)
         allocated = state.pop("_allocated")
         self.__dict__.update(state)
-        n = self.num_envs
-        self.single_observation_space = observations.observation_space(self.config)
-        self.single_action_space = spaces.Discrete(3)
-        self.observation_space = batch_space(self.single_observation_space, n)
-        self.action_space = batch_space(self.single_action_space, n)
-        self._all = np.ones(n, dtype=bool)
-        self._all.flags.writeable = False
+        self._derive()
         self._allocated = False
         if allocated:
             self._allocate(self.layouts[0])
@@ -230,7 +220,7 @@ class SweepFieldVectorEnv(VectorEnv):
         self.reach_base[i], self.table_base[i] = slot * self.ncells, slot * 8 * self.ncells
 
     def _reset_env(self, i: int, options: dict[str, Any] | None = None) -> None:
-        """Episode start of env i, as SweepFieldEnv.reset does it (its layout by :func:`episode_layout`)."""
+        """Episode start of env i, as SweepFieldEnv.reset does it (its layout seed by :func:`episode_seed`)."""
         cfg = self.config
         layout_seed = episode_seed(cfg, self._rngs[i], options)
         slot = self.slot_of.get(layout_seed, -1) if self.pinned is None and self._allocated else -1
@@ -331,6 +321,9 @@ class SweepFieldVectorEnv(VectorEnv):
         """SAME_STEP autoreset: envs ``ids`` ended this step; their final observation and info go to
         ``info["final_obs"]`` and ``info["final_info"]`` (as SyncVectorEnv puts them), then they reset."""
         n = self.num_envs
+        mask = np.zeros(n, dtype=bool)  # the envs that have a final observation and info
+        mask[ids] = True
+        mask.flags.writeable = False
         final_obs = np.full(n, None, dtype=object)
         for i in ids:
             final_obs[i] = self._one_obs(obs, i)
@@ -340,8 +333,6 @@ class SweepFieldVectorEnv(VectorEnv):
                 continue
             part = np.full(n, None, dtype=object) if value.dtype == object else np.zeros_like(value)
             part[ids] = value[ids]
-            mask = np.zeros(n, dtype=bool)
-            mask[ids] = True
             final_info[key], final_info[f"_{key}"] = part, mask
         for i in ids:
             self._reset_env(int(i))
@@ -356,8 +347,6 @@ class SweepFieldVectorEnv(VectorEnv):
             if not key.startswith("_"):
                 info[key] = info[key] if info[key].flags.writeable else info[key].copy()  # the shared family
                 info[key][ids] = new_info[key]
-        mask = np.zeros(n, dtype=bool)
-        mask[ids] = True
         info.update(final_obs=final_obs, _final_obs=mask, final_info=final_info, _final_info=mask)
         return obs, info
 
@@ -378,6 +367,8 @@ class SweepFieldVectorEnv(VectorEnv):
         "action_space": lambda self, i: self.single_action_space,
     }
 
+    _SHARED = ("config", "render_mode", "metadata", "spec", "max_episode_steps")
+
     def get_attr(self, name: str) -> tuple[Any, ...]:
         """The attribute ``name`` of each sub-env, as ``SyncVectorEnv.get_attr`` gives it: the per-env ones of
         ``_PER_ENV`` (``np_random``, ``layout``, ``coverage``, ...), or a shared one (``config``, ``render_mode``,
@@ -386,12 +377,10 @@ class SweepFieldVectorEnv(VectorEnv):
             if not self._allocated and name not in ("np_random", "observation_space", "action_space"):
                 raise RuntimeError(f"call reset() before get_attr({name!r})")
             return tuple(self._PER_ENV[name](self, i) for i in range(self.num_envs))
-        if name in ("config", "render_mode", "metadata", "spec", "max_episode_steps"):
+        if name in self._SHARED:
             return (getattr(self, name),) * self.num_envs
-        raise AttributeError(
-            f"get_attr: sub-envs have no attribute {name!r} here; known: "
-            f"{', '.join(sorted([*self._PER_ENV, 'config', 'render_mode', 'metadata', 'spec', 'max_episode_steps']))}"
-        )
+        known = ", ".join(sorted([*self._PER_ENV, *self._SHARED]))
+        raise AttributeError(f"get_attr: sub-envs have no attribute {name!r} here; known: {known}")
 
     def set_attr(self, name: str, values: Any) -> None:
         """Set ``np_random`` of each sub-env (a list of N generators, or one for all); everything else of a
