@@ -610,6 +610,17 @@ def experiment5(ctx: Context) -> list[str]:
     return md
 
 
+def paired_gain(base: dict[int, float], other: dict[int, float]) -> tuple[float, float, int] | None:
+    """Steps ``other`` saves against ``base``, paired by trial (trial i: layout i on both sides): the mean and std
+    (ddof 1) over the trials both finished, and their count; None with fewer than 3. The verdicts of experiments
+    7 and 8 count ``other`` better when the mean exceeds the std."""
+    common = sorted(set(base) & set(other))
+    if len(common) < 3:
+        return None
+    gain = np.array([base[t] - other[t] for t in common])
+    return float(gain.mean()), float(gain.std(ddof=1)), len(common)
+
+
 def experiment7(ctx: Context) -> list[str]:
     """Experiment 7: adaptive theta (the paper's future work 1) against theta = 100 % and the best fixed theta."""
     plan, (lo, hi) = ctx.plan, ctx.window
@@ -668,17 +679,14 @@ def experiment7(ctx: Context) -> list[str]:
             *[f"| {n} | " + " | ".join(f"{r[m]:.2f}" for m in marks) + " |" for n, r in ratios.items()],
             "",
         ]
-    # Paired over trials (trial i: layout i on both sides): a design beats the best fixed theta when its mean
-    # gain is larger than the gains' std over trials, with at least 3 trials finished on both sides.
     lines, beat = [], []
     for a in designs:
-        common = sorted(set(per[a]) & set(per[best_name]))
-        if len(common) < 3:
-            lines.append(f"{a}: {len(common)} trials on both sides, too few to judge")
+        g = paired_gain(per[best_name], per[a])
+        if g is None:
+            lines.append(f"{a}: {len(set(per[a]) & set(per[best_name]))} trials on both sides, too few to judge")
             continue
-        gain = np.array([per[best_name][t] - per[a][t] for t in common])
-        lines.append(f"{a}: {gain.mean():+.0f} steps a trial (std {gain.std(ddof=1):.0f}, {len(common)} trials)")
-        if gain.mean() > gain.std(ddof=1):
+        lines.append(f"{a}: {g[0]:+.0f} steps a trial (std {g[1]:.0f}, {g[2]} trials)")
+        if g[0] > g[1]:
             beat.append(a)
     verdict = (
         f"{' and '.join(beat)} beat{'s' if len(beat) == 1 else ''} the best fixed theta ({best[0]:.0%}) by more "
@@ -750,12 +758,11 @@ def experiment8(ctx: Context) -> list[str]:
         helps, lines = [], []
         for p, n in flips:
             a, b = cells["lcrs"].get(n, {}), cells["lcrs_robust"].get(n, {})
-            common = sorted(set(a) & set(b))
-            if p == 0 or len(common) < 3:
+            g = paired_gain({t: v[0] for t, v in a.items()}, {t: v[0] for t, v in b.items()})
+            if p == 0 or g is None:
                 continue
-            gain = np.array([a[t][0] - b[t][0] for t in common])
-            lines.append(f"p = {p:.2f}: {gain.mean():+.0f} steps a trial (std {gain.std(ddof=1):.0f})")
-            if gain.mean() > gain.std(ddof=1):
+            lines.append(f"p = {p:.2f}: {g[0]:+.0f} steps a trial (std {g[1]:.0f})")
+            if g[0] > g[1]:
                 helps.append(p)
         verdict = (
             f"lcrs_robust beats lcrs by more than the spread over trials at flip probability "
