@@ -37,6 +37,15 @@ def _place(rng: np.random.Generator, fs: int, w: int, h: int) -> tuple[int, int]
     return int(rng.integers(0, max(1, fs - w))), int(rng.integers(0, max(1, fs - h)))
 
 
+def _boxes(rng: np.random.Generator, grid: np.ndarray, count: int, lo: float, hi: float) -> None:
+    """``count`` solid boxes, each side uniform in [lo, hi) px (:func:`_size`), placed anywhere in the field."""
+    fs = grid.shape[0]
+    for _ in range(count):
+        w, h = _size(rng, lo, hi, fs), _size(rng, lo, hi, fs)
+        x0, y0 = _place(rng, fs, w, h)
+        grid[y0 : y0 + h, x0 : x0 + w] = True
+
+
 def _clear_start(grid: np.ndarray, radius: int) -> None:
     """Free the disk of ``radius`` + 2 px around the field's centre (where the robot starts)."""
     fs = grid.shape[0]
@@ -87,10 +96,7 @@ def rooms(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
         for x0, x1 in zip(bx[:-1], bx[1:], strict=True):
             d0, d1 = door(x0 + wall, x1)
             doors.append((max(0, y - 2 * r), y + wall + 2 * r, d0, d1))
-    for _ in range(int(rng.integers(5, 10) * (fs / (40 * r)) ** 2) or 1):  # furniture
-        w, h = _size(rng, 2 * r, 6 * r, fs), _size(rng, 2 * r, 6 * r, fs)
-        x0, y0 = _place(rng, fs, w, h)
-        grid[y0 : y0 + h, x0 : x0 + w] = True
+    _boxes(rng, grid, int(rng.integers(5, 10) * (fs / (40 * r)) ** 2) or 1, 2 * r, 6 * r)  # furniture
     for y0, y1, x0, x1 in doors:  # doors open, and nothing in front of them
         grid[y0:y1, x0:x1] = False
     _clear_start(grid, r)
@@ -161,10 +167,7 @@ def clutter(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
         span = _size(rng, 1.2 * r, 1.8 * r + 1, fs)
         x0, y0 = _place(rng, fs, span, span)
         legs(x0, y0, span, min(span // 3, _size(rng, 0.2 * r, 0.4 * r, fs)) or 1)
-    for _ in range(int(rng.integers(6, 11) * scale**2) or 1):  # boxes and cupboards
-        w, h = _size(rng, r, 5 * r, fs), _size(rng, r, 5 * r, fs)
-        x0, y0 = _place(rng, fs, w, h)
-        grid[y0 : y0 + h, x0 : x0 + w] = True
+    _boxes(rng, grid, int(rng.integers(6, 11) * scale**2) or 1, r, 5 * r)  # boxes and cupboards
     _clear_start(grid, r)
     return grid
 
@@ -176,11 +179,8 @@ def floorplans(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
     if rng.random() < 0.5:
         grid = grid[:, ::-1]
     grid = np.ascontiguousarray(np.rot90(grid, int(rng.integers(4))))
-    fs, r = cfg.field_size, cfg.robot_radius
-    for _ in range(int(rng.integers(2, 6))):  # a few things left about: no two layouts alike
-        w, h = _size(rng, r, 2.5 * r + 1, fs), _size(rng, r, 2.5 * r + 1, fs)
-        x0, y0 = _place(rng, fs, w, h)
-        grid[y0 : y0 + h, x0 : x0 + w] = True
+    r = cfg.robot_radius
+    _boxes(rng, grid, int(rng.integers(2, 6)), r, 2.5 * r + 1)  # things left about: no two layouts alike
     _clear_start(grid, r)
     return grid
 
