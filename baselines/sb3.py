@@ -130,6 +130,15 @@ class SB3Agent:
     def observe(self, reward: float, next_obs: int, terminated: bool, truncated: bool) -> None:
         pass
 
+    @property
+    def num_timesteps(self) -> int:
+        """Env steps trained so far."""
+        return int(self.model.num_timesteps)
+
+    def seed_actions(self, seed: int) -> None:
+        """Seed the RNGs ``act`` draws from (SB3's ``predict`` uses the global ones)."""
+        seed_everything(seed)
+
     def save(self, path: str | PathLike[str]) -> None:
         """SB3's own zip format (holds pickles: load only files you trust)."""
         self.model.save(path)

@@ -74,16 +74,20 @@ class SweepConfig:
     """What random layouts look like: 'rects' (the paper's rectangles), 'rooms', 'corridors', 'clutter' or
     'floorplans' (:mod:`sweep_env.families`); ``n_obstacles`` and ``obstacle_size`` shape 'rects' only."""
     n_obstacles: int = 11
+    """Random rectangles of a 'rects' layout (they may overlap)."""
     obstacle_size: tuple[int, int] = (20, 80)
     """Inclusive range of each obstacle side, drawn uniformly as integers."""
     robot_radius: int = 10
+    """The disk robot's radius in px."""
     step_length: int = 10
     """Forward move in px: ``step_length`` cells on an axis, ``round(step_length / sqrt 2)`` per axis on a
     diagonal (the robot's centre stays on a cell centre). An integer in [1, 2 * robot_radius]."""
     start_heading: int = 0
     """0 = east (+x), counter-clockwise in 45 degree steps (2 = north, up on screen)."""
     close_range: float = 20.0
+    """A reading below this many px is 'close'."""
     far_range: float = 60.0
+    """A reading below this many px (and not close) is 'far'; beyond it, 'none'."""
     theta: float = 1.0
     """Eq. (2): alpha = 1 when the swept fraction S'_t of the front field is >= theta (with ``theta_mode``
     "local", the value in a neighbourhood swept whole)."""
@@ -108,6 +112,7 @@ class SweepConfig:
     """'band': distance the robot's body can travel before touching an obstacle; 'ray': distance from
     the robot's edge to the first obstacle on its centre line."""
     coverage_goal: float = 0.8
+    """The episode terminates when the swept share S_t of the working field reaches this (the paper: 80 %)."""
     layout_seed: int | None = None
     """Pin the env to this one layout (the paper's protocol: learn in one field). None: a layout per reset, drawn
     with the env's generator from ``layout_seeds`` or else from the ``layout_split``."""
@@ -118,6 +123,7 @@ class SweepConfig:
     num_layouts: int | None = None
     """Procgen-style: the ``num_layouts`` seeds ``start_layout``, ``start_layout + 1``, ... of the train split."""
     start_layout: int = 0
+    """The first seed of the ``num_layouts`` range."""
     layout: Any = field(default=None, compare=False)
     """Custom map: ASCII string ('#' obstacle, '.' free) or 2-D bool array, one entry per cell."""
     layout_cell_size: int = 10
@@ -133,7 +139,9 @@ class SweepConfig:
     min_working_fraction: float = 0.25
     """Random layouts whose working field is below this fraction of the field are redrawn."""
     render_scale: int = 1
+    """Screen pixels per field pixel of the rendered frames."""
     render_fps: int = 30
+    """Frames per second of ``render_mode='human'`` and of recorded videos."""
     layout_pool: Sequence[int] | None = field(default=None, init=False, repr=False, compare=False)
     """The seeds a reset draws from when not pinned: ``layout_seeds``, the ``num_layouts`` range, or None (the
     whole ``layout_split``)."""

@@ -114,6 +114,8 @@ def test_protocol_errors():
         "dqn",
         "ppo",
         "ppo_egocentric",
+        "ppo_vector",
+        "ppo_vector_egocentric",
     }
 
 

@@ -40,6 +40,12 @@ TINY = Plan(
     noise_flips=(0.0, 0.2),
     noise_motion=(1.0,),
     noise_sensor=(),
+    gen_learners=("lcrs", "ppo_vector"),
+    gen_fixed=("ba_star",),
+    gen_seeds=1,
+    gen_budget=2000,
+    gen_layouts=1,
+    gen_max_steps=3000,
 )
 
 
@@ -98,7 +104,7 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     assert {p.stem for p in (out / "runs").glob("*.json")} == specs
     for p in (out / "runs").glob("*.json"):
         data = json.loads(p.read_text())
-        assert data["key"] == p.stem and len(data["record"]["episodes"]) >= 1
+        assert data["key"] == p.stem and len(data["record"]["episodes"] + data["record"]["eval_episodes"]) >= 1
 
     def no_work(*a, **k):
         raise AssertionError("a finished run was run again")
@@ -108,9 +114,10 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     timing = json.loads((out / "timing.json").read_text())
     # paper: 6 LCRS, 6 more variants (LCRS at 100 % is shared), 2 x (2 heuristics + 2 planners); deep: 2;
     # sensitivity: the default reading's runs are experiments 1-3's, the other reading's 3 + 3 + RandomBounce are new;
-    # multi: teams of one are experiments 1-3's runs, teams of two new; adaptive: 2 designs x 2 trials;
-    # noise: 3 agents x 3 settings x 1 trial, of which lcrs and random_bounce without noise are experiment 1-3's.
-    assert [t["new_runs"] for t in timing] == [20, 2, 7, 2, 4, 7, 0, 0, 0, 0, 0, 0]
+    # multi: teams of one are experiments 1-3's runs, teams of two new; generalize: 2 learners and 1 planner;
+    # adaptive: 2 designs x 2 trials; noise: 3 agents x 3 settings x 1 trial, of which lcrs and random_bounce
+    # without noise are experiment 1-3's.
+    assert [t["new_runs"] for t in timing] == [20, 2, 7, 2, 3, 4, 7] + [0] * 7
 
     text = build_report(out, tmp_path / "docs")
     for fig in (
@@ -120,6 +127,7 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
         "fig9_steps.png",
         "exp7_ratio.png",
         "exp8_flip.png",
+        "exp6_transfer.png",
     ):
         assert (tmp_path / "docs" / "figures" / fig).stat().st_size > 1000
     assert "| lcrs |" in text and "| 4490 |" in text and "Spearman" in text
@@ -127,6 +135,7 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     assert "| default |" in text and "| front_field=footprint |" in text and "**front_field=footprint**" in text
     assert "| lcrs | 2 |" in text and "| random_bounce | 2 |" in text and "multi_speedup.png" in text
     assert "## Experiment 7: adaptive theta" in text and "| lcrs_theta_local |" in text and "Verdict: " in text
+    assert "## Experiment 6: generalization" in text and "| ppo_vector | floorplans |" in text
     assert "## Experiment 8: noise" in text and "| lcrs_robust |" in text and "flip 0.20" in text
     assert (tmp_path / "docs" / "REPRODUCTION.md").read_text() == text
     assert "have no result yet" not in text
@@ -145,7 +154,7 @@ def test_deep_stage_takes_the_budget_of_the_lcrs_run(tmp_path):
     )
     with pytest.raises(ValueError, match="has no result: run it first"):
         reproduce(tmp_path, plan, workers=1, ray=None, progress=False, stages=("deep",))
-    reproduce(tmp_path, plan, workers=1, ray=None, progress=False)
+    reproduce(tmp_path, plan, workers=1, ray=None, progress=False, stages=("paper", "deep"))
     runs = plan_runs(plan)
     lcrs = next(s for _, s in runs["paper"] if s.agent == "lcrs")
     budget = jobs.load_result(tmp_path / "runs", lcrs.key).budget_steps

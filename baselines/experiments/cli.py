@@ -21,14 +21,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from baselines.experiments.compare import compare_specs, write_outputs
-from baselines.experiments.jobs import Executor, execute
+from baselines.experiments.jobs import Executor, RunSpec, execute
 from baselines.experiments.plan import FULL, QUICK, STAGES
 from baselines.experiments.registry import REGISTRY
 from baselines.experiments.report import build_report
 from baselines.experiments.reproduce import reproduce
 from lcrs_agent.cli import check_env_args, one_line_errors, out_folder, parse_kv
 from lcrs_agent.config import LCRS_FIELDS, LCRSConfig
-from sweep_env.files import FolderLock, write_bytes
+from sweep_env.files import FolderLock, write_bytes, write_json, write_text
 
 COMPARE_DOC = """``python -m baselines.compare``: every agent under one protocol, a Table IV, learning curves, videos.
 
@@ -84,7 +84,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         choices=(*STAGES, "all"),
         default="all",
         help="paper: LCRS, variants, heuristics, planners (experiments 1-3); deep: DQN and PPO; "
-        "sensitivity: the open choices (experiment 4); multi: several robots (experiment 5); adaptive: adaptive "
+        "sensitivity: the open choices (experiment 4); multi: several robots (experiment 5); generalize: train on "
+        "the train split, test on held-out layouts of every family (experiment 6); adaptive: adaptive "
         "theta (experiment 7); noise: the agents under noise, and the noise-robust LCRS (experiment 8); all: every "
         "stage in that order",
     )
@@ -165,6 +166,16 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     p.add_argument(
         "--agent-arg", action="append", default=[], metavar="KEY=VALUE", help="an LCRSConfig field for the LCRS agents"
     )
+    p.add_argument(
+        "--protocol",
+        choices=("paper", "generalize"),
+        default="paper",
+        help="paper: trials x episodes on fixed fields (default); generalize: each agent trains on the train "
+        "split of rects for --budget env steps (--trials seeds), then runs one episode on --layouts layouts of "
+        "the train split and of the test split of every family (experiment 6)",
+    )
+    p.add_argument("--budget", type=int, default=1_000_000, help="generalize: env steps of training per learner")
+    p.add_argument("--layouts", type=int, default=100, help="generalize: evaluation layouts per split and family")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
     p.add_argument("--no-media", action="store_true", help="skip the videos and final-field pictures")
     p.add_argument("--no-progress", action="store_true")
@@ -198,6 +209,8 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     goal = env_kwargs.get("coverage_goal", 0.8)
     out = out_folder(args.out)
     t0 = time.perf_counter()
+    if args.protocol == "generalize":
+        return _compare_generalize(args, agents, env_kwargs, out)
     with one_line_errors(), FolderLock(out):
         specs = compare_specs(
             agents,
@@ -230,4 +243,38 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
         f"wrote {out}/summary.csv, summary.md, learning_curves.png, coverage_steps.png, records.json"
         + ("" if args.no_media else ", <agent>.mp4, final_field_<agent>.png")
     )
+    return 0
+
+
+def _compare_generalize(args: argparse.Namespace, agents: list[str], env_kwargs: dict, out: Path) -> int:
+    """``--protocol generalize``: experiment 6 for ``agents``; writes summary.md and records.json."""
+    from baselines.experiments.generalize import Generalization, generalize_table, transfer_markdown
+
+    with one_line_errors(), FolderLock(out):
+        gen = Generalization(args.budget, args.layouts).to_dict()
+        if "layout_seed" in env_kwargs or "layout_family" in env_kwargs:
+            raise ValueError("--protocol generalize chooses the layouts: give no layout_seed or layout_family")
+        specs = [
+            RunSpec(a, t, 0, dict(env_kwargs), generalize=gen)
+            for a in agents
+            for t in range(args.trials if REGISTRY[a].kind == "lcrs" or REGISTRY[a].learns_on_budget else 1)
+        ]
+        results = execute(specs, out / "runs", Executor(args.workers), progress=not args.no_progress)
+        records = [results[s.key] for s in specs]
+        text = "\n".join(
+            [
+                f"Generalization protocol: train on the train split of rects for {args.budget:,} env steps "
+                f"({args.trials} seeds per learner), one episode on each of {args.layouts} layouts per split and "
+                "family.",
+                "",
+                f"Command: `python -m baselines.compare {shlex.join(sys.argv[1:])}`",
+                "",
+                *transfer_markdown(generalize_table(records)),
+                "",
+            ]
+        )
+        write_text(out / "summary.md", text)
+        write_json(out / "records.json", [r.to_dict() for r in records])
+    print(text)
+    print(f"wrote {out}/summary.md, records.json")
     return 0

@@ -65,7 +65,7 @@ def compare_specs(
     """
     for a in agents:
         entry(a)
-    sb3 = [a for a in agents if REGISTRY[a].kind == "sb3"]
+    sb3 = [a for a in agents if REGISTRY[a].learns_on_budget]
     if not (math.isfinite(budget_factor) and 0 < budget_factor <= 1000):
         raise ValueError(f"budget_factor must be in (0, 1000], got {budget_factor!r}")
     if budget_factor != 1.0 and sb3_steps is not None:
@@ -144,7 +144,11 @@ def summary_markdown(summaries: list[AgentSummary], header: str, episodes: int, 
     last = summaries[0].last if summaries else 100
     window = f"episodes {episodes - last}-{episodes - 1}" if last < episodes else f"all {episodes} episodes"
     longs = long_goals(goal)
-    sb3 = f"; SB3: its last {last} training episodes" if any(REGISTRY[s.agent].kind == "sb3" for s in summaries) else ""
+    sb3 = (
+        f"; SB3: its last {last} training episodes"
+        if any(REGISTRY[s.agent].learns_on_budget for s in summaries)
+        else ""
+    )
     lines = [
         header,
         "",

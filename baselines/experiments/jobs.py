@@ -51,11 +51,16 @@ class RunSpec:
     media: str | None = None
     """Write ``<media>.mp4`` and ``final_field_<media>.png`` of one frozen episode."""
     video: bool = True
+    generalize: dict[str, Any] | None = None
+    """Experiment 6's settings (:class:`~baselines.experiments.generalize.Generalization`): train on the train
+    split, evaluate on held-out layouts; ``trial`` is then the seed."""
 
     def canonical(self) -> dict[str, Any]:
         fields = asdict(self)
         if fields["budget_factor"] == 1.0:  # the keys of runs from before the field existed stay valid
             del fields["budget_factor"]
+        if fields["generalize"] is None:  # nor do those from before Experiment 6
+            del fields["generalize"]
         agent_env = entry(self.agent).env
         if agent_env:  # the env keywords an agent brings decide its results too (the adaptive-theta LCRS)
             fields["agent_env"] = agent_env
@@ -69,6 +74,10 @@ class RunSpec:
 
 def _job(spec: RunSpec, budget: int | None) -> tuple[dict[str, Any], dict[str, bytes]]:
     """Run one spec in this process; return its record and media files as bytes."""
+    if spec.generalize is not None:
+        from baselines.experiments.generalize import run_generalize
+
+        return run_generalize(spec.agent, spec.trial, spec.env_kwargs, spec.generalize).to_dict(), {}
     with tempfile.TemporaryDirectory() as tmp:
         media = (Path(tmp), spec.media) if spec.media else None
         rec = run_trial(

@@ -130,6 +130,16 @@ class Plan:
     noise_motion: tuple[float, ...] = (1.0, 2.0)
     """``motion_noise`` levels (a number s: step-length std s px and heading std s degrees)."""
     noise_sensor: tuple[float, ...] = (5.0,)
+    gen_learners: tuple[str, ...] = ("lcrs", "sarsa_s", "ppo", "dqn", "ppo_vector")
+    """Experiment 6: these learners train on the train split of rects for ``gen_budget`` env steps, with
+    ``gen_seeds`` seeds; ``gen_fixed`` (fixed policies, planners) run with one seed. Each then runs one episode
+    on ``gen_layouts`` layouts of the train split and of the test split of every family."""
+    gen_fixed: tuple[str, ...] = ("random_bounce", "ba_star", "spiral_stc")
+    gen_seeds: int = 3
+    gen_budget: int = 1_000_000
+    gen_layouts: int = 20
+    """Evaluation layouts per split and family (of the 100 test seeds): 20 keep the stage within its hour."""
+    gen_max_steps: int = 20_000
 
     @property
     def window(self) -> tuple[int, int]:
@@ -174,6 +184,8 @@ class Plan:
                 "noise_flips",
                 "noise_motion",
                 "noise_sensor",
+                "gen_learners",
+                "gen_fixed",
             )
             if k in d
         }
@@ -200,6 +212,12 @@ QUICK = Plan(
     noise_flips=(0.2,),
     noise_motion=(),
     noise_sensor=(),
+    gen_learners=("lcrs", "ppo_vector"),
+    gen_fixed=("ba_star",),
+    gen_seeds=1,
+    gen_budget=20_000,
+    gen_layouts=2,
+    gen_max_steps=10_000,
 )
 """A first look in under 3 minutes on 2 cores: 2 trials, 60 episodes cut at 10 000 steps (the full plan's
 30 000 only ever cut the Heuristic, which never finishes), theta in {0, 50, 100 %}, one reading of each other
@@ -242,7 +260,7 @@ def sensitivity_runs(plan: Plan) -> list[tuple[Reading, str, float, RunSpec]]:
     return out
 
 
-STAGES = ("paper", "deep", "sensitivity", "multi", "adaptive", "noise")
+STAGES = ("paper", "deep", "sensitivity", "multi", "generalize", "adaptive", "noise")
 
 
 def noise_settings(plan: Plan) -> dict[str, dict[str, Any]]:
@@ -277,10 +295,25 @@ def team_spec(plan: Plan, agent: str, robots: int, trial: int) -> RunSpec:
     return RunSpec(agent, trial, plan.episodes, {**plan.env_kwargs, "theta": 1.0}, robots=robots)
 
 
+def generalize_spec(plan: Plan, agent: str, seed: int) -> RunSpec:
+    """One run of experiment 6: ``agent`` with seed ``seed`` (the protocol chooses the layouts)."""
+    from baselines.experiments.generalize import Generalization
+
+    gen = Generalization(plan.gen_budget, plan.gen_layouts, max_steps=plan.gen_max_steps)
+    return RunSpec(agent, seed, 0, {**plan.env_kwargs, "theta": 1.0}, generalize=gen.to_dict())
+
+
+def generalize_runs(plan: Plan) -> list[RunSpec]:
+    """Experiment 6's runs: every learner with each seed, every fixed policy and planner with seed 0."""
+    return [generalize_spec(plan, a, s) for a in plan.gen_learners for s in range(plan.gen_seeds)] + [
+        generalize_spec(plan, a, 0) for a in plan.gen_fixed
+    ]
+
+
 def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
     """(setting label, run) per stage: 'paper' (experiments 1-3 without SB3), 'deep' (DQN, PPO),
-    'sensitivity' (experiment 4), 'multi' (experiment 5, several robots), 'adaptive' (experiment 7) and
-    'noise' (experiment 8)."""
+    'sensitivity' (experiment 4), 'multi' (experiment 5, several robots), 'generalize' (experiment 6),
+    'adaptive' (experiment 7) and 'noise' (experiment 8)."""
     paper: list[tuple[str, RunSpec]] = []
     for theta in plan.thetas:
         paper += [(f"exp1 theta={theta:.2f}", lcrs_spec(plan, theta, t)) for t in range(plan.trials)]
@@ -330,6 +363,7 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
         "deep": deep,
         "sensitivity": sens,
         "multi": multi,
+        "generalize": [(f"exp6 {s.agent}", s) for s in generalize_runs(plan)],
         "adaptive": adaptive,
         "noise": noise,
     }

@@ -102,6 +102,12 @@ def _write_media(policy: Policy, env: gym.Env, media: tuple[Path, str], seed: in
     save_png(last, str(folder / f"final_field_{name}.png"))
 
 
+def _video_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The env keywords of the media episode: rendered, cut at VIDEO_MAX_STEPS."""
+    cap = min(kwargs.get("max_episode_steps") or VIDEO_MAX_STEPS, VIDEO_MAX_STEPS)
+    return {**kwargs, "render_mode": "rgb_array", "max_episode_steps": cap}
+
+
 def _posed_env(kwargs: dict[str, Any]) -> gym.Env:
     return PoseObservation(gym.make(sweep_env.ENV_ID, **kwargs))
 
@@ -128,16 +134,12 @@ def run_trial(
     """
     spec = entry(agent)
     agent_kwargs = dict(agent_kwargs or {})
-    if agent_kwargs and spec.kind not in ("lcrs", "sb3"):
+    if agent_kwargs and not (spec.kind == "lcrs" or spec.learns_on_budget):
         raise ValueError(f"{agent} takes no agent_kwargs, got {sorted(agent_kwargs)}")
     kwargs = {**trial_env_kwargs(env_kwargs or {}, trial), **spec.env}
     if robots != 1:
         return _run_team_trial(spec, trial, episodes, kwargs, agent_kwargs, robots)
-    video_kwargs = {
-        **kwargs,
-        "render_mode": "rgb_array",
-        "max_episode_steps": min(kwargs.get("max_episode_steps") or VIDEO_MAX_STEPS, VIDEO_MAX_STEPS),
-    }
+    video_kwargs = _video_kwargs(kwargs)
     t0 = time.perf_counter()
     seed = trial
     eval_seed = seed + EVAL_SEED_OFFSET
@@ -163,18 +165,13 @@ def run_trial(
         results = [
             run_episode(env, policy, seed=episode_seed(seed, e), curve_every=CURVE_EVERY) for e in range(episodes)
         ]
-    elif spec.kind == "sb3":
-        from baselines.sb3 import ENV_KWARGS, SB3Agent, seed_everything
-
+    elif spec.learns_on_budget:
         if not budget_steps:
             raise ValueError(f"{agent} needs budget_steps (the LCRS run's steps in the same trial)")
-        kwargs = {**kwargs, **ENV_KWARGS.get(spec.target, {})}
-        video_kwargs = {**video_kwargs, **ENV_KWARGS.get(spec.target, {})}
-        policy = SB3Agent(
-            spec.target, gym.make(sweep_env.ENV_ID, **kwargs), seed=seed, curve_every=CURVE_EVERY, **agent_kwargs
-        )
+        policy, kwargs = deep_learner(spec, kwargs, seed, agent_kwargs)
+        video_kwargs = _video_kwargs(kwargs)
         results = policy.learn(int(budget_steps))
-        seed_everything(eval_seed)  # SB3's predict draws from the global RNGs
+        policy.seed_actions(eval_seed)
         eval_env = gym.make(sweep_env.ENV_ID, **kwargs)
         evals = [
             run_episode(eval_env, policy, seed=episode_seed(eval_seed, e), curve_every=CURVE_EVERY)
@@ -194,9 +191,27 @@ def run_trial(
         episodes=_episodes(results, len(results) - CURVE_EPISODES),
         eval_episodes=_episodes(evals, 0),
         lower_bound_steps=lower,
-        budget_steps=int(policy.model.num_timesteps) if spec.kind == "sb3" else sum(r.steps for r in results),
+        budget_steps=policy.num_timesteps if spec.learns_on_budget else sum(r.steps for r in results),
         seconds=time.perf_counter() - t0,
     )
+
+
+def deep_learner(
+    spec: Any, kwargs: dict[str, Any], seed: int, agent_kwargs: dict[str, Any]
+) -> tuple[Any, dict[str, Any]]:
+    """A deep learner of the registry (SB3 or ppo_vector) and the env keywords it runs on."""
+    if spec.kind == "sb3":
+        from baselines.sb3 import ENV_KWARGS, SB3Agent
+
+        kwargs = {**kwargs, **ENV_KWARGS.get(spec.target, {})}
+        agent = SB3Agent(
+            spec.target, gym.make(sweep_env.ENV_ID, **kwargs), seed=seed, curve_every=CURVE_EVERY, **agent_kwargs
+        )
+        return agent, kwargs
+    from baselines.ppo_vector import PPOVector, PPOVectorConfig
+
+    config = PPOVectorConfig(obs_mode=spec.target, env_kwargs=kwargs, **agent_kwargs)
+    return PPOVector(config, seed=seed), config.env()
 
 
 def window_mean(rec: TrialRecord, lo: int, hi: int) -> float:

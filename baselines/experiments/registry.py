@@ -20,7 +20,9 @@ class AgentEntry:
       (:class:`baselines.planners.PoseObservation`) and is built with the robot's hardware (radius, step,
       sensor ranges) from the env's configuration;
     * ``sb3``: a Stable-Baselines3 algorithm (``target`` is 'dqn' or 'ppo'), trained on the
-      step budget of the LCRS run of the same trial.
+      step budget of the LCRS run of the same trial;
+    * ``vector``: :class:`baselines.ppo_vector.PPOVector` on the native vector env (``target`` is its
+      ``obs_mode``), on the same budget.
     """
 
     name: str
@@ -31,6 +33,11 @@ class AgentEntry:
     """LCRS with several robots: one set of macros and values for the team (one robot: plain LCRS)."""
     env: dict[str, Any] = field(default_factory=dict)
     """SweepField-v0 keywords the agent brings (the adaptive-theta LCRS: its ``theta_mode``)."""
+
+    @property
+    def learns_on_budget(self) -> bool:
+        """A deep learner, trained for a budget of env steps rather than a number of episodes."""
+        return self.kind in ("sb3", "vector")
 
 
 REGISTRY: dict[str, AgentEntry] = {
@@ -64,6 +71,13 @@ REGISTRY: dict[str, AgentEntry] = {
         AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),
         AgentEntry("ppo", "sb3", "ppo", "Stable-Baselines3 PPO"),
         AgentEntry("ppo_egocentric", "sb3", "ppo_egocentric", "SB3 PPO, MultiInputPolicy on obs_mode='egocentric'"),
+        AgentEntry("ppo_vector", "vector", "features", "CleanRL-style PPO on the vector env, obs_mode='features'"),
+        AgentEntry(
+            "ppo_vector_egocentric",
+            "vector",
+            "egocentric",
+            "CleanRL-style PPO on the vector env, obs_mode='egocentric'",
+        ),
     )
 }
 

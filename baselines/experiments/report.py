@@ -610,6 +610,86 @@ def experiment5(ctx: Context) -> list[str]:
     return md
 
 
+def experiment6(ctx: Context) -> list[str]:
+    """Generalization: each agent on the train split and on held-out layouts of every family."""
+    from baselines.experiments.generalize import generalize_table, transfer_markdown
+    from baselines.experiments.plan import generalize_runs
+
+    plan = ctx.plan
+    specs = generalize_runs(plan)
+    recs = ctx.records(specs)
+    if not recs:
+        return []
+    rows = generalize_table(recs)
+    families = list(dict.fromkeys(r.family for r in rows))
+    agents = list(dict.fromkeys(r.agent for r in rows))
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4))
+    width = 0.8 / len(agents)
+    for j, a in enumerate(agents):
+        vals = [next((r.ratio for r in rows if r.agent == a and r.family == f), np.nan) for f in families]
+        ax.bar(np.arange(len(families)) + j * width, vals, width, label=a)
+    ax.axhline(1.0, color="k", lw=1, ls="--")
+    ax.set_xticks(np.arange(len(families)) + 0.4 - width / 2, families)
+    ax.set_ylabel("T80 on the test split / on the train split")
+    ax.set_title("Experiment 6: steps on held-out layouts, relative to the training distribution")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    save_figure(fig, ctx.figs / "exp6_transfer.png")
+    learners = [a for a in plan.gen_learners if a in agents]
+    secs = {a: float(np.mean([r.seconds for r in recs if r.agent == a])) for a in agents}
+    md = [
+        "## Experiment 6: generalization to held-out layouts and other map families",
+        "",
+        f"Each learner ({', '.join(learners)}) trains on the train split of `rects` (a new layout each episode) "
+        f"for {plan.gen_budget:,} env steps, {plan.gen_seeds} seeds; the fixed policies and planners "
+        f"({', '.join(a for a in plan.gen_fixed if a in agents)}) do not train and run with one seed. The frozen "
+        f"agent then runs one episode on each of {plan.gen_layouts} layouts of the train split of `rects` "
+        f"(layout seeds 0-{plan.gen_layouts - 1}: the training distribution) and on the first {plan.gen_layouts} "
+        f"of `sweep_env.TEST_LAYOUT_SEEDS` in each family, cut at {plan.gen_max_steps:,} steps (a cut episode "
+        "counts with those steps). The full test split has 100 layouts; the plan takes "
+        f"{plan.gen_layouts} to keep the stage within its hour on 2 cores. T80 / lower bound is the mean over "
+        "test episodes of the steps over that layout's zero-overlap lower bound.",
+        "",
+        "![transfer](figures/exp6_transfer.png)",
+        "",
+        *transfer_markdown(rows),
+        "",
+        "Wall time per run (training and evaluation, mean over seeds): "
+        + ", ".join(f"{a} {secs[a]:.0f} s" for a in agents)
+        + ".",
+        "",
+    ]
+    verdicts = []
+    for a in learners:
+        mine = {r.family: r for r in rows if r.agent == a}
+        if "rects" not in mine:
+            continue
+        worst = max(mine.values(), key=lambda r: r.ratio)
+        same = mine["rects"].ratio
+        verdicts.append(
+            f"`{a}`: on held-out `rects` layouts it takes {same:.2f} x its steps on the training distribution "
+            + (
+                "(what it learned transfers to new layouts of its family)"
+                if same <= 1.15
+                else "(it does worse on new layouts)"
+            )
+            + f"; its worst family is `{worst.family}` ({worst.ratio:.2f} x, {worst.completed:.0%} completed)."
+        )
+    md += [f"- {v}" for v in verdicts] + [""]
+    best = min((r for r in rows if r.agent in learners and r.family == "rects"), key=lambda r: r.t80_test, default=None)
+    planner = min(
+        (r for r in rows if r.agent not in learners and r.family == "rects"), key=lambda r: r.t80_test, default=None
+    )
+    if best and planner:
+        ctx.findings.append(
+            f"**Generalization (experiment 6):** on held-out `rects` layouts the best learner, {best.agent}, takes "
+            f"{best.t80_test:.0f} steps ({best.t80_lower:.2f} x the lower bound, {best.ratio:.2f} x its training "
+            f"distribution); the best planner, {planner.agent}, {planner.t80_test:.0f} ({planner.t80_lower:.2f} x)."
+        )
+    return md
+
+
 def paired_gain(base: dict[int, float], other: dict[int, float]) -> tuple[float, float, int] | None:
     """Steps ``other`` saves against ``base``, paired by trial (trial i: layout i on both sides): the mean and std
     (ddof 1) over the trials both finished, and their count; None with fewer than 3. The verdicts of experiments
@@ -857,8 +937,8 @@ def build_report(run_dir: Path, dest: Path) -> str:
     load = functools.cache(partial(load_result, run_dir / "runs"))  # sections share runs: read each file once
     ctx = Context(plan, run_dir, figs, load, timing=timing)
     md = header(ctx, timing)
-    sections = (experiment1, experiment2, experiment3, fig6, experiment4, experiment5, experiment7, experiment8)
-    sections += (cut_table,)
+    sections = (experiment1, experiment2, experiment3, fig6, experiment4, experiment5, experiment6, experiment7)
+    sections += (experiment8, cut_table)
     for section in (*sections, discussion):
         md += section(ctx)
     text = "\n".join(md)

@@ -1,0 +1,448 @@
+"""PPO on the native vector env (``gym.make_vec("SweepField-v0", N)``), CleanRL style: one file, top to bottom.
+
+The reference deep-RL trainer of the package. It follows CleanRL's ``ppo.py`` (Huang et al., "The 37
+implementation details of PPO"): N envs step together, a rollout of ``num_steps`` steps per env, GAE(lambda)
+advantages, ``update_epochs`` epochs of clipped-surrogate minibatch updates, a linearly annealed learning rate,
+normalised advantages, a clipped gradient norm. Two observation modes:
+
+* ``features``: the 7 numbers of ``obs_mode="features"`` into two 64-64 tanh MLPs (actor, critic);
+* ``egocentric``: the maps of ``obs_mode="egocentric"`` through a small CNN, joined with the features, then
+  the same heads.
+
+Autoreset. The vector env runs in ``AutoresetMode.NEXT_STEP``: after a step that ends an episode in env i,
+the next step of env i returns that env's reset observation and ignores the action. That step is not a
+transition, so it is masked out of the loss (``valid``), and the GAE recursion stops at the episode's end
+(``1 - done``). A truncated episode is bootstrapped with the value of its last observation, which NEXT_STEP
+returns as the step's observation; a terminated one (80 % coverage) is not.
+
+Models are saved with ``torch.save`` of plain data (a state dict, the config, the env keywords) and loaded
+with ``weights_only=True``, so loading runs no pickled code. Saves are atomic.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from os import PathLike
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from torch import nn
+
+import sweep_env
+from lcrs_agent.runner import EpisodeResult
+from sweep_env.config import check_choice, check_int, check_real
+from sweep_env.files import write_bytes
+
+OBS_MODES = ("features", "egocentric")
+FORMAT = "sweepfield-ppo-vector"
+VERSION = 1
+
+
+@dataclass(frozen=True)
+class PPOVectorConfig:
+    """Hyperparameters (CleanRL's classic-control defaults unless noted), validated at construction."""
+
+    obs_mode: str = "features"
+    num_envs: int = 16
+    num_steps: int = 128
+    """Rollout length per env: a batch of ``num_envs * num_steps`` steps per update."""
+    learning_rate: float = 2.5e-4
+    anneal_lr: bool = True
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    num_minibatches: int = 4
+    update_epochs: int = 4
+    clip_coef: float = 0.2
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    hidden: int = 64
+    threads: int = 1
+    """torch threads. One by default: the reproduction runs one trainer per core, and on a busy core torch's
+    extra threads cost more than they give (measured: 9x slower egocentric updates with 2 threads on 2 loaded
+    cores)."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """SweepField-v0 keywords of the training envs (``obs_mode`` is set from the mode above)."""
+
+    def __post_init__(self) -> None:
+        check_choice("obs_mode", self.obs_mode, OBS_MODES)
+        check_int("num_envs", self.num_envs, 1, 4096)
+        check_int("num_steps", self.num_steps, 1, 100_000)
+        check_real("learning_rate", self.learning_rate, 0.0, 1.0, lo_open=True)
+        check_real("gamma", self.gamma, 0.0, 1.0)
+        check_real("gae_lambda", self.gae_lambda, 0.0, 1.0)
+        check_int("num_minibatches", self.num_minibatches, 1, self.num_envs * self.num_steps)
+        check_int("update_epochs", self.update_epochs, 1, 1000)
+        check_real("clip_coef", self.clip_coef, 0.0, 10.0, lo_open=True)
+        check_real("ent_coef", self.ent_coef, 0.0, 10.0)
+        check_real("vf_coef", self.vf_coef, 0.0, 10.0)
+        check_real("max_grad_norm", self.max_grad_norm, 0.0, 1e6, lo_open=True)
+        check_int("hidden", self.hidden, 1, 4096)
+        check_int("threads", self.threads, 1, 1024)
+        if not isinstance(self.anneal_lr, bool):
+            raise ValueError(f"anneal_lr must be a bool, got {self.anneal_lr!r}")
+        if "obs_mode" in self.env_kwargs and self.env_kwargs["obs_mode"] != self.obs_mode:
+            raise ValueError(f"env_kwargs['obs_mode'] must match obs_mode={self.obs_mode!r} (or be left out)")
+
+    @property
+    def batch_size(self) -> int:
+        return self.num_envs * self.num_steps
+
+    @property
+    def minibatch_size(self) -> int:
+        return self.batch_size // self.num_minibatches
+
+    def env(self) -> dict[str, Any]:
+        """The env keywords with this mode's ``obs_mode``."""
+        return {**self.env_kwargs, "obs_mode": self.obs_mode}
+
+
+def _layer(layer: nn.Module, std: float = float(np.sqrt(2)), bias: float = 0.0) -> nn.Module:
+    """Orthogonal weights, constant bias (CleanRL's ``layer_init``)."""
+    nn.init.orthogonal_(layer.weight, std)
+    nn.init.constant_(layer.bias, bias)
+    return layer
+
+
+class ActorCritic(nn.Module):
+    """An encoder of the observation, then an actor MLP (3 logits) and a critic MLP (one value)."""
+
+    def __init__(self, obs_space: gym.Space, hidden: int = 64) -> None:
+        super().__init__()
+        if isinstance(obs_space, gym.spaces.Dict):  # egocentric: maps (C, H, W) uint8 and the features
+            c, h, w = obs_space["maps"].shape
+            self.cnn = nn.Sequential(
+                _layer(nn.Conv2d(c, 16, 3, stride=2)),
+                nn.ReLU(),
+                _layer(nn.Conv2d(16, 32, 3, stride=2)),
+                nn.ReLU(),
+                nn.Flatten(),
+            )
+            with torch.no_grad():
+                n = self.cnn(torch.zeros(1, c, h, w)).shape[1]
+            self.cnn.append(_layer(nn.Linear(n, 128)))
+            self.cnn.append(nn.ReLU())
+            width = 128 + obs_space["features"].shape[0]
+        else:
+            self.cnn = None
+            width = obs_space.shape[0]
+
+        def mlp(out: int, std: float) -> nn.Sequential:
+            return nn.Sequential(
+                _layer(nn.Linear(width, hidden)),
+                nn.Tanh(),
+                _layer(nn.Linear(hidden, hidden)),
+                nn.Tanh(),
+                _layer(nn.Linear(hidden, out), std=std),
+            )
+
+        self.actor = mlp(3, 0.01)
+        self.critic = mlp(1, 1.0)
+
+    def encode(self, obs: Any) -> torch.Tensor:
+        if self.cnn is None:
+            return obs
+        return torch.cat([self.cnn(obs["maps"].float() / 255.0), obs["features"]], dim=1)
+
+    def value(self, obs: Any) -> torch.Tensor:
+        return self.critic(self.encode(obs)).squeeze(-1)
+
+    def logits_value(self, obs: Any) -> tuple[torch.Tensor, torch.Tensor]:
+        z = self.encode(obs)
+        return self.actor(z), self.critic(z).squeeze(-1)
+
+
+def _tensor(obs: Any) -> Any:
+    """An observation batch (array or dict of arrays) as tensors, without copying."""
+    if isinstance(obs, dict):
+        return {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in obs.items()}
+    return torch.from_numpy(np.ascontiguousarray(obs, dtype=np.float32))
+
+
+def _sample(logits: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+    """One action per row from Categorical(logits), drawn from ``gen`` (reproducible, global RNG untouched)."""
+    return torch.multinomial(torch.softmax(logits, dim=-1), 1, generator=gen).squeeze(-1)
+
+
+@dataclass
+class Timing:
+    """Where a ``learn`` call spent its time (seconds)."""
+
+    env: float = 0.0
+    forward: float = 0.0
+    """Rollout forward passes (action sampling and values)."""
+    update: float = 0.0
+    """GAE and the gradient updates."""
+    steps: int = 0
+
+    @property
+    def total(self) -> float:
+        return self.env + self.forward + self.update
+
+
+def gae(
+    rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor, terms: torch.Tensor, cfg: PPOVectorConfig
+) -> torch.Tensor:
+    """GAE(lambda) advantages of a (T, N) rollout; ``values`` has T + 1 rows (the last: after the rollout).
+
+    delta_t = r_t + gamma V(s_{t+1}) (1 - term_t) - V(s_t);  A_t = delta_t + gamma lambda (1 - done_t) A_{t+1}.
+    A truncated step (done, not term) bootstraps from V(s_{t+1}), its episode's last observation under
+    NEXT_STEP autoreset; the recursion never crosses an episode's end.
+    """
+    adv = torch.zeros_like(rewards)
+    last = torch.zeros(rewards.shape[1])
+    for t in reversed(range(rewards.shape[0])):
+        delta = rewards[t] + cfg.gamma * values[t + 1] * (1.0 - terms[t]) - values[t]
+        last = delta + cfg.gamma * cfg.gae_lambda * (1.0 - dones[t]) * last
+        adv[t] = last
+    return adv
+
+
+class PPOVector:
+    """PPO on ``gym.make_vec(env_id, num_envs)``; ``learn`` trains, ``act`` serves the runner's Policy protocol.
+
+    ``act`` samples from the policy (``deterministic=False``, as SB3Agent): a greedy reactive policy can loop
+    for ever in a fixed field. Same seed, same config: the same training, bit for bit, on one thread.
+    """
+
+    def __init__(
+        self,
+        config: PPOVectorConfig | None = None,
+        seed: int = 0,
+        env_id: str = sweep_env.ENV_ID,
+        deterministic: bool = False,
+        progress: bool = False,
+    ) -> None:
+        self.config = cfg = config or PPOVectorConfig()
+        self.seed = check_int("seed", seed, 0, 2**63 - 1)
+        self.env_id = env_id
+        self.deterministic = deterministic
+        self.progress = progress
+        torch.set_num_threads(cfg.threads)
+        torch.manual_seed(seed)  # the initial weights
+        self.envs = gym.make_vec(env_id, num_envs=cfg.num_envs, **cfg.env())
+        self.net = ActorCritic(self.envs.single_observation_space, cfg.hidden)
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.learning_rate, eps=1e-5)
+        self.gen = torch.Generator().manual_seed(seed)
+        self.num_timesteps = 0
+        self.timing = Timing()
+        self._obs: Any = None
+        self.last_valid: np.ndarray | None = None
+        """The last rollout's (T, N) mask of real transitions (False: a NEXT_STEP reset step)."""
+
+    # ------------------------------------------------------------------ training
+    def learn(self, total_timesteps: int) -> list[EpisodeResult]:
+        """Train for at least ``total_timesteps`` env steps (whole rollouts); return the episodes finished.
+
+        The episodes carry steps, return, end and final coverage (the coverage marks and motion
+        metrics of :class:`EpisodeResult` are left empty: tracking them per env would halve the speed).
+        """
+        check_int("total_timesteps", total_timesteps, 1)
+        cfg, envs, net = self.config, self.envs, self.net
+        n, t_len = cfg.num_envs, cfg.num_steps
+        updates = -(-total_timesteps // cfg.batch_size)
+        if self._obs is None:
+            self._obs, _ = envs.reset(seed=self.seed)
+            self._autoreset = np.zeros(n, dtype=bool)  # env i's next step is a reset step
+            self._ep_steps = np.zeros(n, dtype=np.int64)
+            self._ep_ret = np.zeros(n)
+        obs_buf = _buffers(envs.single_observation_space, t_len, n)
+        actions = np.zeros((t_len, n), dtype=np.int64)
+        logprobs = torch.zeros(t_len, n)
+        rewards = np.zeros((t_len, n), dtype=np.float32)
+        dones = np.zeros((t_len, n), dtype=np.float32)  # the step ended an episode
+        terms = np.zeros((t_len, n), dtype=np.float32)  # ... by reaching the goal (no bootstrap)
+        valid = np.zeros((t_len, n), dtype=bool)  # a real transition (not a NEXT_STEP reset step)
+        values = torch.zeros(t_len + 1, n)
+        episodes: list[EpisodeResult] = []
+        timing = self.timing
+        t_start = time.perf_counter()
+        for update in range(updates):
+            if cfg.anneal_lr:
+                frac = 1.0 - update / updates
+                self.optimizer.param_groups[0]["lr"] = frac * cfg.learning_rate
+            # ---- rollout
+            for t in range(t_len):
+                t0 = time.perf_counter()
+                _store(obs_buf, t, self._obs)
+                with torch.no_grad():
+                    logits, v = net.logits_value(_tensor(self._obs))
+                    a = _sample(logits, self.gen)
+                    logprobs[t] = torch.log_softmax(logits, -1).gather(1, a[:, None]).squeeze(1)
+                values[t] = v
+                actions[t] = a.numpy()
+                t1 = time.perf_counter()
+                self._obs, r, term, trunc, info = envs.step(actions[t])
+                t2 = time.perf_counter()
+                timing.forward += t1 - t0
+                timing.env += t2 - t1
+                valid[t] = ~self._autoreset
+                done = term | trunc
+                rewards[t], dones[t], terms[t] = r, done, term
+                self._ep_steps += valid[t]
+                self._ep_ret += r
+                for i in np.flatnonzero(done):
+                    episodes.append(
+                        _episode(self._ep_steps[i], self._ep_ret[i], term[i], trunc[i], info["coverage"][i])
+                    )
+                self._ep_steps[done] = 0
+                self._ep_ret[done] = 0.0
+                self._autoreset = done
+            t0 = time.perf_counter()
+            with torch.no_grad():
+                values[t_len] = net.value(_tensor(self._obs))
+            adv = gae(torch.from_numpy(rewards), values, torch.from_numpy(dones), torch.from_numpy(terms), cfg)
+            returns = adv + values[:t_len]
+            # ---- the clipped-surrogate updates, over the valid transitions only
+            self.last_valid = valid.copy()
+            keep = torch.from_numpy(valid.reshape(-1))
+            b_obs = _flat(obs_buf, keep)
+            b_act = torch.from_numpy(actions.reshape(-1))[keep]
+            b_logp, b_adv = logprobs.reshape(-1)[keep], adv.reshape(-1)[keep]
+            b_ret, b_val = returns.reshape(-1)[keep], values[:t_len].reshape(-1)[keep]
+            size = int(keep.sum())
+            mb = max(1, size // cfg.num_minibatches)
+            for _ in range(cfg.update_epochs):
+                order = torch.randperm(size, generator=self.gen)
+                for lo in range(0, size, mb):
+                    idx = order[lo : lo + mb]
+                    self._update(_index(b_obs, idx), b_act[idx], b_logp[idx], b_adv[idx], b_ret[idx], b_val[idx])
+            timing.update += time.perf_counter() - t0
+            self.num_timesteps += cfg.batch_size
+            timing.steps += cfg.batch_size
+            if self.progress and (update + 1) % max(1, updates // 20) == 0:
+                recent = [e.steps for e in episodes[-20:] if e.terminated]
+                rate = (update + 1) * cfg.batch_size / (time.perf_counter() - t_start)
+                mean = f"{np.mean(recent):.0f}" if recent else "-"
+                print(
+                    f"ppo_vector {self.num_timesteps:>9} steps  {rate:>7.0f} steps/s  "
+                    f"episodes {len(episodes):>5}  recent steps to goal {mean}",
+                    file=sys.stderr,
+                )
+        return episodes
+
+    def _update(self, obs: Any, act, old_logp, adv, ret, old_val) -> None:
+        """One minibatch step of PPO's loss: clipped surrogate + vf_coef x value loss - ent_coef x entropy."""
+        cfg = self.config
+        logits, v = self.net.logits_value(obs)
+        logp_all = torch.log_softmax(logits, -1)
+        logp = logp_all.gather(1, act[:, None]).squeeze(1)
+        entropy = -(logp_all.exp() * logp_all).sum(-1).mean()
+        ratio = (logp - old_logp).exp()
+        adv = (adv - adv.mean()) / (adv.std(unbiased=False) + 1e-8)
+        pg_loss = torch.max(-adv * ratio, -adv * ratio.clamp(1 - cfg.clip_coef, 1 + cfg.clip_coef)).mean()
+        v_clipped = old_val + (v - old_val).clamp(-cfg.clip_coef, cfg.clip_coef)
+        v_loss = 0.5 * torch.max((v - ret) ** 2, (v_clipped - ret) ** 2).mean()
+        loss = pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss
+        self.optimizer.zero_grad()
+        loss.backward()
+        nn.utils.clip_grad_norm_(self.net.parameters(), cfg.max_grad_norm)
+        self.optimizer.step()
+
+    # ------------------------------------------------------------------ the runner's Policy protocol
+    def begin_episode(self, obs: Any) -> None:
+        pass
+
+    def act(self, obs: Any) -> int:
+        """The action in one env's observation (a features array or an egocentric dict)."""
+        batch = {k: np.asarray(v)[None] for k, v in obs.items()} if isinstance(obs, dict) else np.asarray(obs)[None]
+        with torch.no_grad():
+            logits = self.net.actor(self.net.encode(_tensor(batch)))
+        if self.deterministic:
+            return int(logits.argmax(-1)[0])
+        return int(_sample(logits, self.gen)[0])
+
+    def seed_actions(self, seed: int) -> None:
+        """Seed the generator ``act`` samples from (it also shuffles minibatches while training)."""
+        self.gen.manual_seed(seed)
+
+    def act_batch(self, obs: Any) -> np.ndarray:
+        """One action per env of a vector env's observation batch."""
+        with torch.no_grad():
+            logits = self.net.actor(self.net.encode(_tensor(obs)))
+        return (logits.argmax(-1) if self.deterministic else _sample(logits, self.gen)).numpy()
+
+    def observe(self, reward: float, next_obs: Any, terminated: bool, truncated: bool) -> None:
+        pass
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | PathLike[str]) -> None:
+        """Write the model atomically: the weights, the config and the steps trained (plain data only)."""
+        buf = io.BytesIO()
+        torch.save(
+            {
+                "format": FORMAT,
+                "version": VERSION,
+                "config": json.dumps(asdict(self.config)),
+                "env_id": self.env_id,
+                "seed": self.seed,
+                "num_timesteps": self.num_timesteps,
+                "state_dict": self.net.state_dict(),
+            },
+            buf,
+        )
+        write_bytes(path, buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | PathLike[str], seed: int | None = None, deterministic: bool = False) -> PPOVector:
+        """A model written by :meth:`save` (``weights_only``: no code runs), ready to act or to train on."""
+        try:
+            data = torch.load(path, map_location="cpu", weights_only=True)
+        except FileNotFoundError:
+            raise ValueError(f"{os.fspath(path)} does not exist: no ppo_vector model there") from None
+        except Exception as err:  # torch raises many kinds for a file that is not its own
+            raise ValueError(f"{os.fspath(path)} is not a ppo_vector model ({type(err).__name__}: {err})") from None
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            raise ValueError(f"{os.fspath(path)} is not a ppo_vector model (no {FORMAT!r} header)")
+        if data.get("version") != VERSION:
+            raise ValueError(f"{os.fspath(path)} is ppo_vector format {data.get('version')!r}; this reads {VERSION}")
+        config = PPOVectorConfig(**json.loads(data["config"]))
+        agent = cls(
+            config, seed=data["seed"] if seed is None else seed, env_id=data["env_id"], deterministic=deterministic
+        )
+        agent.net.load_state_dict(data["state_dict"])
+        agent.num_timesteps = int(data["num_timesteps"])
+        return agent
+
+
+def _episode(steps: int, ret: float, terminated: Any, truncated: Any, coverage: Any) -> EpisodeResult:
+    """A finished training episode: its length, return, end and final coverage."""
+    return EpisodeResult(
+        steps=int(steps),
+        ret=float(ret),
+        terminated=bool(terminated),
+        truncated=bool(truncated),
+        coverage=float(coverage),
+    )
+
+
+def _buffers(space: gym.Space, t_len: int, n: int) -> Any:
+    if isinstance(space, gym.spaces.Dict):
+        return {k: np.zeros((t_len, n, *s.shape), dtype=s.dtype) for k, s in space.items()}
+    return np.zeros((t_len, n, *space.shape), dtype=np.float32)
+
+
+def _store(buf: Any, t: int, obs: Any) -> None:
+    if isinstance(buf, dict):
+        for k in buf:
+            buf[k][t] = obs[k]
+    else:
+        buf[t] = obs
+
+
+def _flat(buf: Any, keep: torch.Tensor) -> Any:
+    """The rollout buffer as (T*N, ...) tensors of the kept rows."""
+    if isinstance(buf, dict):
+        return {k: torch.from_numpy(v.reshape(-1, *v.shape[2:]))[keep] for k, v in buf.items()}
+    return torch.from_numpy(buf.reshape(-1, *buf.shape[2:]))[keep]
+
+
+def _index(obs: Any, idx: torch.Tensor) -> Any:
+    return {k: v[idx] for k, v in obs.items()} if isinstance(obs, dict) else obs[idx]

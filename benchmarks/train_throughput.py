@@ -1,0 +1,57 @@
+"""Training throughput of the reference PPO (``baselines.ppo_vector``), printed, not asserted.
+
+``python benchmarks/train_throughput.py``: for each obs mode, env-steps/s of ``PPOVector.learn`` and where
+the time goes (env steps, rollout forward passes, GAE + updates), beside the machine's CartPole-v1 rate and
+the bare vector env's random-action rate at the same N (the ceiling the trainer approaches).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+from baselines.ppo_vector import PPOVector, PPOVectorConfig
+from sweep_env.speed import cartpole_rate
+
+
+def vector_rate(env_id: str, n: int, steps: int, **kwargs) -> float:
+    """Random-action steps/s of ``gym.make_vec(env_id, n)``."""
+    envs = gym.make_vec(env_id, num_envs=n, **kwargs)
+    envs.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = rng.integers(0, 3, size=(steps // n + 1, n))
+    t0 = time.perf_counter()
+    for a in acts:
+        envs.step(a)
+    return len(acts) * n / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--env-id", default="SweepField-Small-v0")
+    p.add_argument("--features-steps", type=int, default=200_000)
+    p.add_argument("--egocentric-steps", type=int, default=16_384)
+    p.add_argument("--num-envs", type=int, default=16)
+    args = p.parse_args()
+    print(f"CartPole-v1 (single env, random actions): {cartpole_rate():,.0f} steps/s")
+    print(f"{args.env_id}, PPOVector with num_envs={args.num_envs} (defaults otherwise), one torch thread\n")
+    print("| obs_mode | env steps | env-steps/s | env | forward | update | bare vector env, steps/s |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for mode, steps in (("features", args.features_steps), ("egocentric", args.egocentric_steps)):
+        agent = PPOVector(PPOVectorConfig(obs_mode=mode, num_envs=args.num_envs), seed=0, env_id=args.env_id)
+        t0 = time.perf_counter()
+        agent.learn(steps)
+        wall = time.perf_counter() - t0
+        tm = agent.timing
+        bare = vector_rate(args.env_id, args.num_envs, min(steps, 50_000), obs_mode=mode)
+        print(
+            f"| {mode} | {agent.num_timesteps:,} | {agent.num_timesteps / wall:,.0f} | {tm.env / wall:.0%} "
+            f"| {tm.forward / wall:.0%} | {tm.update / wall:.0%} | {bare:,.0f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()

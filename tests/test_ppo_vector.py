@@ -1,0 +1,124 @@
+"""The reference trainer on the native vector env: GAE and NEXT_STEP autoreset, learning, seeds, files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from baselines.experiments.protocol import run_trial
+from baselines.policies import RandomPolicy
+from baselines.ppo_vector import PPOVector, PPOVectorConfig, gae
+from lcrs_agent.runner import run_episode
+
+TINY = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25)}
+
+
+def test_gae_by_hand():
+    # One env, three steps: r = 1, 2, 3; V(s_0..s_3) = 0.5, 1, 1.5, 2; gamma 0.5, lambda 0.5.
+    cfg = PPOVectorConfig(gamma=0.5, gae_lambda=0.5)
+    r = torch.tensor([[1.0], [2.0], [3.0]])
+    v = torch.tensor([[0.5], [1.0], [1.5], [2.0]])
+    zero = torch.zeros(3, 1)
+    # No end: delta = 1.0, 1.75, 2.5; A_2 = 2.5, A_1 = 1.75 + .25 * 2.5 = 2.375, A_0 = 1 + .25 * 2.375 = 1.59375
+    assert gae(r, v, zero, zero, cfg)[:, 0].tolist() == [1.59375, 2.375, 2.5]
+    # Terminated at step 1 (the goal): no bootstrap there, no recursion across it: delta_1 = 2 - 1 = 1.
+    ended = torch.tensor([[0.0], [1.0], [0.0]])
+    assert gae(r, v, ended, ended, cfg)[:, 0].tolist() == [1.25, 1.0, 2.5]
+    # Truncated at step 1: bootstrapped from V(s_2) (its last observation), the recursion still cut.
+    assert gae(r, v, ended, zero, cfg)[:, 0].tolist() == [1.4375, 1.75, 2.5]
+
+
+def test_reset_steps_are_not_transitions():
+    # Episodes cut at 5 steps: every 6th step of an env is NEXT_STEP's reset step, masked out, not counted.
+    cfg = PPOVectorConfig(num_envs=3, num_steps=24, env_kwargs={**TINY, "max_episode_steps": 5})
+    agent = PPOVector(cfg, seed=0)
+    episodes = agent.learn(24 * 3)
+    assert len(episodes) == 3 * 4 and all(e.steps == 5 and e.truncated for e in episodes)
+    valid = agent.last_valid
+    assert valid.shape == (24, 3)
+    assert (~valid[:, 0]).nonzero()[0].tolist() == [5, 11, 17, 23]
+
+
+def test_same_seed_same_training_bit_for_bit():
+    cfg = PPOVectorConfig(num_envs=4, num_steps=32, env_kwargs=TINY)
+    a, b, c = PPOVector(cfg, seed=3), PPOVector(cfg, seed=3), PPOVector(cfg, seed=4)
+    for agent in (a, b, c):
+        agent.learn(4 * 32 * 2)
+    wa, wb, wc = (torch.cat([p.flatten() for p in x.net.parameters()]) for x in (a, b, c))
+    assert torch.equal(wa, wb) and not torch.equal(wa, wc)
+
+
+def test_learns_half_of_randoms_steps_on_the_small_field():
+    # The issue's target: half of the random policy's steps to 80 % on SweepField-Small-v0.
+    import gymnasium as gym
+
+    env = gym.make("SweepField-Small-v0", obs_mode="features")
+    rand = np.mean([run_episode(env, RandomPolicy(seed=s), seed=s).steps for s in range(10)])
+    agent = PPOVector(PPOVectorConfig(), seed=0, env_id="SweepField-Small-v0")
+    episodes = agent.learn(150_000)
+    last = [e.steps for e in episodes[-30:]]
+    assert all(e.terminated for e in episodes[-30:])
+    assert np.mean(last) < 0.5 * rand, (np.mean(last), rand)
+
+
+def test_save_load_acts_the_same(tmp_path):
+    cfg = PPOVectorConfig(obs_mode="egocentric", num_envs=2, num_steps=16, env_kwargs=TINY)
+    agent = PPOVector(cfg, seed=1)
+    agent.learn(32)
+    path = tmp_path / "model.pt"
+    agent.save(path)
+    assert [p.name for p in tmp_path.iterdir()] == ["model.pt"]  # no temp file left
+    loaded = PPOVector.load(path, deterministic=True)
+    agent.deterministic = True
+    assert loaded.envs.unwrapped.config == agent.envs.unwrapped.config
+    assert loaded.num_timesteps == agent.num_timesteps == 32
+    import gymnasium as gym
+
+    env = gym.make("SweepField-v0", **cfg.env())
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        a = agent.act(obs)
+        assert loaded.act(obs) == a
+        obs, *_ = env.step(a)
+
+
+def test_bad_files_and_configs_are_clear_errors(tmp_path):
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a model")
+    with pytest.raises(ValueError, match="is not a ppo_vector model"):
+        PPOVector.load(junk)
+    with pytest.raises(ValueError, match="does not exist"):
+        PPOVector.load(tmp_path / "missing.pt")
+    with pytest.raises(ValueError, match="obs_mode must be one of 'features', 'egocentric'"):
+        PPOVectorConfig(obs_mode="discrete")
+    with pytest.raises(ValueError, match=r"num_envs must be an integer \[1, 4096\]"):
+        PPOVectorConfig(num_envs=0)
+    with pytest.raises(ValueError, match="must match obs_mode"):
+        PPOVectorConfig(env_kwargs={"obs_mode": "egocentric"})
+    with pytest.raises(ValueError, match="total_timesteps"):
+        PPOVector(PPOVectorConfig(num_envs=1, env_kwargs=TINY)).learn(0)
+
+
+def test_protocol_runs_it_on_a_budget():
+    rec = run_trial(
+        "ppo_vector",
+        0,
+        1,
+        {**TINY, "max_episode_steps": 300},
+        budget_steps=3000,
+        eval_episodes=2,
+        agent_kwargs={"num_envs": 4, "num_steps": 64},
+    )
+    assert rec.budget_steps == 3072  # whole rollouts: 12 x 4 x 64
+    assert len(rec.eval_episodes) == 2 and rec.episodes
+    again = run_trial(
+        "ppo_vector",
+        0,
+        1,
+        {**TINY, "max_episode_steps": 300},
+        budget_steps=3000,
+        eval_episodes=2,
+        agent_kwargs={"num_envs": 4, "num_steps": 64},
+    )
+    assert again.episodes == rec.episodes and again.eval_episodes == rec.eval_episodes
