@@ -3,8 +3,8 @@
     python examples/show_observations.py --out docs/figures
 
 Runs RandomBounce for a while on layout seed 0 with ``obs_mode="egocentric"``, then saves the field
-(``obs_field.png``) and the nine egocentric maps beside it (``obs_egocentric.png``), and prints the
-discrete and features observations of the same moment.
+with the nine egocentric maps beside it (``obs_egocentric.png``), the discrete state of the same moment
+(``obs_discrete.png``) and its seven features (``obs_features.png``), and prints both.
 """
 
 from __future__ import annotations
@@ -64,7 +64,24 @@ def main() -> None:
     code = env.unwrapped.field.observe(0, np.random.default_rng(0))[0]
     print("discrete:", code, sweep_env.describe_obs(code))
     print("features:", dict(zip(FEATURES, np.round(obs["features"], 3).tolist(), strict=True)))
-    print(f"wrote {out / 'obs_egocentric.png'}")
+    # obs_mode="discrete": the 54-state code of that moment, beside the field.
+    fig, ax = plt.subplots(figsize=(5.5, 6))
+    ax.imshow(frame)
+    ax.axis("off")
+    ax.set_title(f"obs_mode='discrete': state {code}\n{sweep_env.describe_obs(code)}", fontsize=9)
+    fig.tight_layout()
+    with replacing(out / "obs_discrete.png") as tmp:
+        fig.savefig(tmp, dpi=80, format="png")
+    # obs_mode="features": the seven numbers.
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.barh(list(FEATURES)[::-1], obs["features"][::-1])
+    ax.set_xlim(-1.05, 1.05)
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_title("obs_mode='features': Box(7,) at the same moment", fontsize=10)
+    fig.tight_layout()
+    with replacing(out / "obs_features.png") as tmp:
+        fig.savefig(tmp, dpi=80, format="png")
+    print(f"wrote {out / 'obs_egocentric.png'}, {out / 'obs_discrete.png'}, {out / 'obs_features.png'}")
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ class LCRSConfig:
     initial_q: float = 0.0
     """Q of the Step 0 macros."""
     max_macros_per_state: int | None = None
-    """Cap on |M(s)|: a new m3 for a full M(s) is not kept (combinations still are). None: no cap,
+    """Cap on the size of M(s): a new m3 for a full M(s) is not kept (combinations still are). None: no cap,
     as in the paper, where the macro count keeps growing (benchmarks/train_speed.py)."""
 
     def __post_init__(self) -> None:

@@ -31,7 +31,7 @@ class Macro:
 
 
 def macro_lengths(macros: list[Macro]) -> dict[int, float]:
-    """|m| by eq. (7) for every macro, computed afresh (memoised DFS).
+    """The length of every macro by eq. (7), computed afresh (memoised DFS).
 
     A macro that reaches itself has no finite length: it and every macro that
     reaches it get ``inf``.

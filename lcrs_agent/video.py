@@ -64,3 +64,49 @@ def record_episode(
         finally:
             writer.close()
     return result, tap.last_frame
+
+
+class _Frames:
+    """A frame sink that keeps every frame it is sent (for GIFs, which are short)."""
+
+    def __init__(self) -> None:
+        self.frames: list[np.ndarray] = []
+
+    def send(self, frame: np.ndarray) -> None:
+        self.frames.append(frame.copy())
+
+
+def record_gif(
+    env: gym.Env,
+    policy: Policy,
+    path: str | PathLike[str],
+    *,
+    seed: int | None = None,
+    every: int = 10,
+    shrink: int = 1,
+    fps: int = 20,
+) -> EpisodeResult:
+    """Run one episode of ``policy`` and write every ``every``-th frame (and the last) to ``path`` as an animated
+    GIF, each frame shrunk ``shrink`` times; return the result. Needs Pillow (the ``plot`` extra's matplotlib
+    brings it). The file appears only when complete."""
+    if env.render_mode != "rgb_array":
+        raise ValueError(f"record_gif needs render_mode='rgb_array', got {env.render_mode!r}")
+    for name, v in (("every", every), ("shrink", shrink), ("fps", fps)):
+        if not (isinstance(v, int) and v >= 1):
+            raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+    from PIL import Image
+
+    sink = _Frames()
+    result = run_episode(_FrameTap(env, sink, every), policy, seed=seed)
+    images = [Image.fromarray(f[::shrink, ::shrink]).quantize(colors=32) for f in sink.frames]
+    with replacing(path) as tmp:
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=round(1000 / fps),
+            loop=0,
+            optimize=True,
+        )
+    return result

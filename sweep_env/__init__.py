@@ -67,7 +67,7 @@ PRESETS: dict[str, tuple[dict, int]] = {
     "SweepField-Floorplans-v0": ({"layout_family": "floorplans"}, MAX_EPISODE_STEPS),
 }
 """The registered ids: SweepField-v0 is the paper's task; the others change what docs/observations.md and the
-README's table say."""
+table in docs/env.md say."""
 
 for _id, (_kwargs, _limit) in PRESETS.items():
     if _id not in registry:  # idempotent: safe to import twice, and in subprocesses

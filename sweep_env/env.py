@@ -73,6 +73,8 @@ class SweepFieldEnv(gym.Env):
         return obs, info
 
     def step(self, action: Any) -> tuple[int, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Apply ``action`` (0 forward, 1 rotate left, 2 rotate right); return the observation, the eq. (3)
+        reward, whether the coverage goal is reached, False (the time limit is Gymnasium's), and the info."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
         if action not in (0, 1, 2):  # accepts Python and numpy integers

@@ -423,4 +423,4 @@ def test_lcrs_learns_frozen_lake_with_a_temperature_that_fits_its_rewards():
     spec.loader.exec_module(example)
     assert example.learn_frozen_lake(0.1, 1000, seed=0) == (1.0, 1.0)
     assert example.learn_frozen_lake(0.1, 1000, seed=1)[1] >= 0.9
-    assert example.learn_frozen_lake(0.5, 1000, seed=0)[1] < 0.5  # what the README warns of
+    assert example.learn_frozen_lake(0.5, 1000, seed=0)[1] < 0.5  # what docs/lcrs.md warns of

@@ -61,6 +61,8 @@ class Context:
     cut: dict[str, list[int]] = field(default_factory=dict)
     timing: list[dict[str, Any]] = field(default_factory=list)
     """timing.json: one entry per stage call (wall time, workers, the machine's CartPole rate)."""
+    verdict: dict[str, Any] = field(default_factory=dict)
+    """What the three-line verdict (:func:`verdict_lines`) quotes, as the sections found it."""
 
     @property
     def window(self) -> tuple[int, int]:
@@ -160,6 +162,7 @@ def experiment1(ctx: Context) -> list[str]:
         rho_val = spearman(th, mean) if len(th) > 2 else float("nan")
         rho = f"{rho_val:+.2f}" if len(th) > 2 else "n/a (fewer than 3 values)"
         falls = rho_val < -0.5 and best[0] >= max(th) - 0.1
+        ctx.verdict["fig4"] = (falls, rho_val, best[0], best[1])
         ctx.findings.append(
             f"**Fig. 4 (steps fall as theta grows, best at 100 %): {'agrees' if falls else 'does not agree'}.** "
             f"Rank correlation {rho}, best theta {best[0]:.0%} ({best[1]:.0f} steps), "
@@ -192,6 +195,7 @@ def experiment1(ctx: Context) -> list[str]:
         first = [ratio[m] for m in FIG5_MARKS if m <= 0.4]
         flat = all(0.85 <= r <= 1.15 for r in first)
         falls5 = ratio[0.8] <= 0.9  # a clear fall: the paper's curve ends well below 1
+        ctx.verdict["fig5"] = (flat, falls5, min(first), max(first), ratio[0.8])
         ctx.findings.append(
             f"**Fig. 5 (ratio about 1 up to S_t = 40 %, falling after): "
             f"{'agrees' if flat and falls5 else 'partly agrees' if flat or falls5 else 'does not agree'}.** "
@@ -236,6 +240,7 @@ def experiment2(ctx: Context) -> list[str]:
             f"{PAPER_TABLE4[v] / PAPER_TABLE4['lcrs']:.2f} |"
         )
     order = sorted(t4, key=lambda v: t4[v][0])
+    ctx.verdict["table4"] = (order == PAPER_ORDER, order, {v: t4[v][0] for v in order})
     md += [
         "",
         f"Order by mean steps, ours: {' < '.join(order)}; paper: {' < '.join(PAPER_ORDER)} "
@@ -313,6 +318,7 @@ def experiment3(ctx: Context) -> list[str]:
         m = episode_metrics(recs, plan.episodes // 2)
         cells = " | ".join("-" if m[k] is None else f"{m[k]:.{d}f}" for k, _, d in METRIC_COLUMNS)
         md.append(f"| {name} | {cells} | {m['t80'] / bound:.2f} |")
+        ctx.verdict.setdefault("lower", {})[name] = m["t80"] / bound
     coverage = {name: mean_coverage_curve(recs) for name, recs in curves.items()}
     coverage = {k: v for k, v in coverage.items() if v is not None}
     if coverage:
@@ -923,6 +929,44 @@ def discussion(ctx: Context) -> list[str]:
     return md
 
 
+def verdict_lines(ctx: Context) -> list[str]:
+    """The reproduction's verdict in three lines (the README's and the site's first screen)."""
+    v = ctx.verdict
+    out = []
+    if "fig4" in v:
+        falls, rho, best, steps = v["fig4"]
+        out.append(
+            f"- **Fig. 4** (steps fall as theta grows): {'reproduced' if falls else 'not reproduced'}, "
+            f"Spearman(theta, steps) = {rho:+.2f}, best theta {best:.0%} ({steps:.0f} steps)."
+        )
+    if "table4" in v:
+        same, order, steps = v["table4"]
+        out.append(
+            f"- **Table IV's order** (LCRS < sarsa_s < sarsa_m < sarsa): {'reproduced' if same else 'not reproduced'}"
+            f", {' < '.join(f'{a} {steps[a]:.0f}' for a in order)}."
+        )
+    fig5 = v.get("fig5")
+    lower = v.get("lower", {})
+    learners = [a for a in lower if a in VARIANTS or a in DEEP]
+    planners = [a for a in lower if a in ("ba_star", "spiral_stc")]
+    if fig5 or (learners and planners):
+        parts = []
+        if fig5:
+            flat, falls5, lo5, hi5, r80 = fig5
+            parts.append(
+                f"**Fig. 5's second half** {'reproduces' if falls5 else 'does not reproduce'} (ratio "
+                f"theta 100 % / 50 % at S_t = 80 %: {r80:.2f})"
+            )
+        if learners and planners:
+            bl, bp = min(learners, key=lower.get), min(planners, key=lower.get)
+            parts.append(
+                f"best learner {bl} at {lower[bl]:.2f} x the zero-overlap lower bound, best planner {bp} at "
+                f"{lower[bp]:.2f} x"
+            )
+        out.append("- " + "; ".join(parts) + ".")
+    return out
+
+
 def build_report(run_dir: Path, dest: Path) -> str:
     """Write dest/REPRODUCTION.md and dest/figures/*.png from run_dir's files; return the markdown."""
     plan = Plan.load(run_dir / "plan.json")
@@ -943,4 +987,5 @@ def build_report(run_dir: Path, dest: Path) -> str:
         md += section(ctx)
     text = "\n".join(md)
     write_text(dest / "REPRODUCTION.md", text)
+    write_text(dest / "verdict.md", "\n".join(verdict_lines(ctx)) + "\n")
     return text
