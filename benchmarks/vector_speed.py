@@ -58,6 +58,7 @@ def main() -> None:
             for i, envs in enumerate((native, sync)):
                 best[i] = max(best[i], rate(envs, max(args.steps, n), seed=r))
         print(f"{n:5d} {best[0]:12.0f} {best[1]:12.0f} {best[0] / best[1]:14.1f}", flush=True)
+    targets(args.steps, args.rounds)
     try:
         from stable_baselines3.common.env_util import make_vec_env
 
@@ -72,6 +73,44 @@ def main() -> None:
     print(
         f"SB3 VecEnv, N = 16: SB3VecEnv {best[0]:.0f}, DummyVecEnv {best[1]:.0f} env-steps/s ({best[0] / best[1]:.1f}x)"
     )
+
+
+def targets(steps: int, rounds: int) -> None:
+    """The deep-RL issue's targets at N = 64, measured side by side in this run (best of ``rounds``)."""
+    n = 64
+    cases = {
+        "CartPoleVectorEnv (Gymnasium's NumPy batching)": ("CartPole-v1", {}),
+        "SweepField-v0": ("SweepField-v0", {}),
+        "SweepField-Noisy-v0": ("SweepField-Noisy-v0", {}),
+        "SweepField-Egocentric-v0": ("SweepField-Egocentric-v0", {}),
+    }
+    envs = {
+        k: gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+        for k, (env_id, kw) in cases.items()
+    }
+    best = dict.fromkeys(cases, 0.0)
+    for r in range(rounds):
+        for k, e in envs.items():
+            # CartPole takes random actions in {0, 1}
+            best[k] = max(best[k], rate(e, max(steps, n), seed=r) if "Cart" not in k else _cart_rate(e, steps, r))
+    cart, plain = best["CartPoleVectorEnv (Gymnasium's NumPy batching)"], best["SweepField-v0"]
+    print(f"targets at N = {n}, env-steps/s (best of {rounds}):")
+    for k, v in best.items():
+        print(f"  {k:48s} {v:10.0f}")
+    print(f"  SweepField-v0 / CartPoleVectorEnv:       {plain / cart:5.2f}   (target >= 0.6)")
+    print(f"  Noisy / SweepField-v0:                   {best['SweepField-Noisy-v0'] / plain:5.2f}   (target >= 0.7)")
+    print(f"  Egocentric:                              {best['SweepField-Egocentric-v0']:7.0f}   (target >= 50000)")
+
+
+def _cart_rate(envs: gym.vector.VectorEnv, env_steps: int, seed: int) -> float:
+    n = envs.num_envs
+    batches = max(1, env_steps // n)
+    actions = np.random.default_rng(seed).integers(0, 2, size=(batches, n))
+    envs.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in actions:
+        envs.step(a)
+    return batches * n / (time.perf_counter() - t0)
 
 
 def sb3_rate(venv, env_steps: int, seed: int) -> float:

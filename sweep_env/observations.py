@@ -33,6 +33,7 @@ from sweep_env.config import SweepConfig
 EGO_SIZE = 36  # cells a side: the smallest image Stable-Baselines3's NatureCNN takes
 EGO_SCALES = (1, 4, 16)  # px per cell
 EGO_CHANNELS = ("swept", "obstacle", "unknown")
+EGO_COUNTS = ("swept", "obstacle", "free")  # what the block counts hold (unknown = the rest)
 FEATURES = ("front", "left", "right", "front_swept", "sin_heading", "cos_heading", "alpha")
 UNKNOWN, FREE, OBSTACLE = 0, 1, 2
 
@@ -99,19 +100,30 @@ class EgoMaps:
     def __init__(self, cfg: SweepConfig) -> None:
         self.cfg = cfg
         self.counts: dict[int, dict[str, np.ndarray]] | None = None
+        self.bound = False
+        """Whether ``known`` and ``counts`` are rows of an :class:`EgoBatch` (the vector env's)."""
 
     def reset(self, layout, body) -> None:
         """Forget everything for a new episode on ``layout``."""
         lay = self.layout = layout
         self.body = body
+        if self.bound:  # the batch's rows, zeroed in place
+            self.known[:] = UNKNOWN
+            self._zero_counts()
+            return
         self.known = np.zeros(lay.shape[0] * lay.shape[1], dtype=np.int8)
         self.counts = {}
         for s in EGO_SCALES[1:]:
             shape = (-(-lay.shape[0] // s), -(-lay.shape[1] // s))
-            self.counts[s] = {c: np.zeros(shape, dtype=np.int32) for c in EGO_CHANNELS[:2] + ("free",)}
+            self.counts[s] = {c: np.zeros(shape, dtype=np.int32) for c in EGO_COUNTS}
+
+    def _zero_counts(self) -> None:
+        for by_channel in self.counts.values():
+            for a in by_channel.values():
+                a.fill(0)
 
     def __getstate__(self) -> dict:
-        state = {k: v for k, v in self.__dict__.items() if k not in ("known", "counts")}
+        state = {k: v for k, v in self.__dict__.items() if k not in ("known", "counts", "bound")}
         if "known" in self.__dict__:
             state["known_bits"] = (np.packbits(self.known == FREE), np.packbits(self.known == OBSTACLE))
         return state
@@ -119,16 +131,20 @@ class EgoMaps:
     def __setstate__(self, state: dict) -> None:
         bits = state.pop("known_bits", None)
         self.__dict__.update(state)
-        self.counts = None  # rebuilt at the next crop, from `known` and the swept map
+        self.counts, self.bound = None, False  # rebuilt at the next crop, from `known` and the swept map
         if bits is not None:
             n = self.layout.shape[0] * self.layout.shape[1]
             free, obstacle = (np.unpackbits(b, count=n).astype(bool) for b in bits)
             self.known = np.where(obstacle, OBSTACLE, np.where(free, FREE, UNKNOWN)).astype(np.int8)
 
     def _rebuild_counts(self, state: np.ndarray) -> None:
+        if self.counts is None:
+            known = self.known
+            self.reset(self.layout, self.body)  # zero counts (and a blank map, replaced by the sensed one)
+            self.known = known
+        else:
+            self._zero_counts()
         known = self.known
-        self.reset(self.layout, self.body)  # zero counts (and a blank map, replaced by the sensed one)
-        self.known = known
         cells = np.arange(len(state))
         for channel, mask in (("swept", state == 2), ("free", known == FREE), ("obstacle", known == OBSTACLE)):
             self._count(cells[mask], channel)
@@ -159,6 +175,12 @@ class EgoMaps:
         ``state`` is the field's flat swept map, ``steps`` the noise-free readings in cell steps, ``distances``
         the observed ones in px.
         """
+        self.sense_reading(cell, heading, steps, distances)
+        return self.crops(state, cell, heading, misread)
+
+    def sense_reading(self, cell: int, heading: int, steps: tuple[int, int, int], distances: Any) -> None:
+        """:meth:`sense` what the sensors reported: the noise-free ``steps``, or with ``sensor_noise`` the steps
+        of the observed ``distances`` (px)."""
         if self.cfg.sensor_noise:  # the map is built from what the sensors reported
             body = self.body
             steps = tuple(
@@ -166,7 +188,6 @@ class EgoMaps:
                 for x, d in zip(distances, sensors.directions(heading), strict=True)
             )
         self.sense(cell, heading, steps)
-        return self.crops(state, cell, heading, misread)
 
     def sense(self, cell: int, heading: int, steps: tuple[int, int, int]) -> None:
         """What the three sensors at ``cell`` show: free cells along each band up to its reading (``steps``),
@@ -235,6 +256,68 @@ class EgoMaps:
             out[3 * i + 1] = np.where(inside, obstacle * scale, 255)
             out[3 * i + 2] = np.where(inside, unknown * scale, 0)
         return out.reshape(3 * len(EGO_SCALES), k, k)
+
+
+_DY = {s: np.stack([_OFFSETS[(s, h)][0] for h in range(8)]) for s in EGO_SCALES}  # [heading] -> (k * k,)
+_DX = {s: np.stack([_OFFSETS[(s, h)][1] for h in range(8)]) for s in EGO_SCALES}
+
+
+class EgoBatch:
+    """The egocentric maps of N robots in stacked arrays (the vector env): robot i's :class:`EgoMaps` is bound
+    to row i (:meth:`bind`), so its own updates land here, and :meth:`crops` crops every robot at once."""
+
+    def __init__(self, n: int, shape: tuple[int, int]) -> None:
+        h, w = self.shape = shape
+        self.known = np.zeros((n, h * w), dtype=np.int8)
+        self.counts = {
+            s: {c: np.zeros((n, -(-h // s), -(-w // s)), dtype=np.int32) for c in EGO_COUNTS} for s in EGO_SCALES[1:]
+        }
+
+    def bind(self, i: int, ego: EgoMaps, state: np.ndarray | None = None) -> None:
+        """Make row i ``ego``'s storage; with ``state`` (its swept map), move its current map in and recount."""
+        if state is not None:
+            self.known[i] = ego.known
+        ego.known = self.known[i]
+        ego.counts = {s: {c: a[i] for c, a in by.items()} for s, by in self.counts.items()}
+        ego.bound = True
+        if state is not None:
+            ego._rebuild_counts(state)
+
+    def crops(self, state: np.ndarray, cells: np.ndarray, headings: np.ndarray, rows: Any = None) -> np.ndarray:
+        """:meth:`EgoMaps.crops` (no misread) of the robots ``rows`` (all by default) at once: ``state`` their
+        swept maps (one row each), ``cells`` and ``headings`` theirs; the same values, element for element."""
+        n, k = len(cells), EGO_SIZE
+        known_all = self.known if rows is None else self.known[rows]
+        counts = (
+            self.counts if rows is None else {s: {c: a[rows] for c, a in by.items()} for s, by in self.counts.items()}
+        )
+        h, w = self.shape
+        row, col = np.divmod(cells, w)
+        out = np.empty((n, 3 * len(EGO_SCALES), k * k), dtype=np.uint8)
+        env = np.arange(n)[:, None]
+        for i, s in enumerate(EGO_SCALES):
+            y = row[:, None] + _DY[s][headings]
+            x = col[:, None] + _DX[s][headings]
+            if s == 1:
+                inside = (y >= 0) & (y < h) & (x >= 0) & (x < w)
+                flat = np.where(inside, y * w + x, 0) + env * (h * w)
+                known = known_all.ravel()[flat]
+                swept = state.ravel()[flat] == 2
+                obstacle, unknown = known == OBSTACLE, known == UNKNOWN
+                scale = 255
+            else:
+                c = counts[s]
+                bh, bw = c["swept"].shape[1:]
+                by, bx = y // s, x // s
+                inside = (by >= 0) & (by < bh) & (bx >= 0) & (bx < bw)
+                block = np.where(inside, by * bw + bx, 0) + env * (bh * bw)
+                swept, obstacle, free = (c[ch].ravel()[block] for ch in EGO_COUNTS)
+                unknown = s * s - free - obstacle
+                scale = 255 / (s * s)
+            out[:, 3 * i] = np.where(inside, swept * scale, 0)
+            out[:, 3 * i + 1] = np.where(inside, obstacle * scale, 255)
+            out[:, 3 * i + 2] = np.where(inside, unknown * scale, 0)
+        return out.reshape(n, 3 * len(EGO_SCALES), k, k)
 
 
 def _room(pos: int, step: int, size: int, margin: int) -> int:

@@ -159,6 +159,8 @@ class SweepFieldVectorEnv(VectorEnv):
             depth = max(body.strip_depth)
             self.strip_upto = np.array([u + [u[-1]] * (depth + 1 - len(u)) for u in body.strip_upto], dtype=np.int64)
             self.strip_depth = np.array(body.strip_depth, dtype=np.int64)
+        if self.egos is not None:
+            self.ego_batch = observations.EgoBatch(n, lay.shape)  # each env's EgoMaps binds to its row at reset
         self._allocated = True
 
     def __getstate__(self) -> dict[str, Any]:
@@ -186,6 +188,8 @@ class SweepFieldVectorEnv(VectorEnv):
             for i, lay in enumerate(self.layouts):
                 self._set_layout(i, lay)
                 np.copyto(self.state[i], np.where(swept[i], SWEPT, lay.fresh_state))
+            for i, ego in enumerate(self.egos or ()):
+                self.ego_batch.bind(i, ego, self.state[i])  # its unpickled map into the batch, recounted
 
     def _set_layout(self, i: int, lay: Layout) -> None:
         self.layouts[i] = lay
@@ -237,6 +241,8 @@ class SweepFieldVectorEnv(VectorEnv):
         self.heading[i] = cfg.start_heading
         self.steps[i] = 0
         if self.egos is not None:
+            if not self.egos[i].bound:
+                self.ego_batch.bind(i, self.egos[i])
             self.egos[i].reset(lay, self.body)
         self.swept[i] = 0
         self.swept[i] = self._sweep(np.array([i]), self.cell[i : i + 1])[0]
@@ -540,11 +546,14 @@ class SweepFieldVectorEnv(VectorEnv):
         feats = observations.features(d, fs, misread, heading, alpha, cfg.far_range)
         if cfg.obs_mode == "features":
             return feats, info
-        maps = np.empty((n, *self.single_observation_space["maps"].shape), dtype=np.uint8)
         for j, i in enumerate(envs):
             steps = tuple(int(k) for k in ks[j])  # the noise-free steps read above
-            ego = self.egos[i]
-            maps[j] = ego.observe(self.state[i], int(self.cell[i]), int(heading[j]), steps, d[j], misread[j])
+            self.egos[i].sense_reading(int(self.cell[i]), int(heading[j]), steps, d[j])
+        rows = None if isinstance(idx, slice) else np.asarray(envs)
+        maps = self.ego_batch.crops(self.state[idx], self.cell[idx], heading, rows)
+        for j in np.flatnonzero(misread):  # the swept channel inverted in front: env by env
+            i = envs[j]
+            maps[j] = self.egos[i].crops(self.state[i], int(self.cell[i]), int(heading[j]), True)
         return {"maps": maps, "features": feats}, info
 
     def sensor_row(self, i: int, h: int, cell: int) -> list[int]:
