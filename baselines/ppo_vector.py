@@ -234,6 +234,8 @@ class PPOVector:
         self.num_timesteps = 0
         self.timing = Timing()
         self._obs: Any = None
+        self.episode_ends: list[int] = []
+        """The env steps (over all envs) trained when each episode that ``learn`` returned ended."""
         self.last_valid: np.ndarray | None = None
         """The last rollout's (T, N) mask of real transitions (False: a NEXT_STEP reset step)."""
 
@@ -289,6 +291,7 @@ class PPOVector:
                 self._ep_steps += valid[t]
                 self._ep_ret += r
                 for i in np.flatnonzero(done):
+                    self.episode_ends.append(self.num_timesteps + (t + 1) * n)
                     episodes.append(
                         _episode(self._ep_steps[i], self._ep_ret[i], term[i], trunc[i], info["coverage"][i])
                     )

@@ -27,7 +27,7 @@ from sweep_env.speed import cartpole_rate
 def rate(envs: gym.vector.VectorEnv, env_steps: int, seed: int) -> float:
     n = envs.num_envs
     batches = max(1, env_steps // n)
-    actions = np.random.default_rng(seed).integers(0, 3, size=(batches, n))
+    actions = np.random.default_rng(seed).integers(0, envs.single_action_space.n, size=(batches, n))
     envs.reset(seed=seed)
     t0 = time.perf_counter()
     for a in actions:
@@ -91,8 +91,7 @@ def targets(steps: int, rounds: int) -> None:
     best = dict.fromkeys(cases, 0.0)
     for r in range(rounds):
         for k, e in envs.items():
-            # CartPole takes random actions in {0, 1}
-            best[k] = max(best[k], rate(e, max(steps, n), seed=r) if "Cart" not in k else _cart_rate(e, steps, r))
+            best[k] = max(best[k], rate(e, max(steps, n), seed=r))
     cart, plain = best["CartPoleVectorEnv (Gymnasium's NumPy batching)"], best["SweepField-v0"]
     print(f"targets at N = {n}, env-steps/s (best of {rounds}):")
     for k, v in best.items():
@@ -100,17 +99,6 @@ def targets(steps: int, rounds: int) -> None:
     print(f"  SweepField-v0 / CartPoleVectorEnv:       {plain / cart:5.2f}   (target >= 0.6)")
     print(f"  Noisy / SweepField-v0:                   {best['SweepField-Noisy-v0'] / plain:5.2f}   (target >= 0.7)")
     print(f"  Egocentric:                              {best['SweepField-Egocentric-v0']:7.0f}   (target >= 50000)")
-
-
-def _cart_rate(envs: gym.vector.VectorEnv, env_steps: int, seed: int) -> float:
-    n = envs.num_envs
-    batches = max(1, env_steps // n)
-    actions = np.random.default_rng(seed).integers(0, 2, size=(batches, n))
-    envs.reset(seed=seed)
-    t0 = time.perf_counter()
-    for a in actions:
-        envs.step(a)
-    return batches * n / (time.perf_counter() - t0)
 
 
 def sb3_rate(venv, env_steps: int, seed: int) -> float:

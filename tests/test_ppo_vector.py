@@ -101,24 +101,13 @@ def test_bad_files_and_configs_are_clear_errors(tmp_path):
 
 
 def test_protocol_runs_it_on_a_budget():
-    rec = run_trial(
-        "ppo_vector",
-        0,
-        1,
-        {**TINY, "max_episode_steps": 300},
-        budget_steps=3000,
-        eval_episodes=2,
-        agent_kwargs={"num_envs": 4, "num_steps": 64},
-    )
+    def run():
+        env = {**TINY, "max_episode_steps": 300}
+        return run_trial(
+            "ppo_vector", 0, 1, env, budget_steps=3000, eval_episodes=2, agent_kwargs={"num_envs": 4, "num_steps": 64}
+        )
+
+    rec, again = run(), run()
     assert rec.budget_steps == 3072  # whole rollouts: 12 x 4 x 64
     assert len(rec.eval_episodes) == 2 and rec.episodes
-    again = run_trial(
-        "ppo_vector",
-        0,
-        1,
-        {**TINY, "max_episode_steps": 300},
-        budget_steps=3000,
-        eval_episodes=2,
-        agent_kwargs={"num_envs": 4, "num_steps": 64},
-    )
     assert again.episodes == rec.episodes and again.eval_episodes == rec.eval_episodes

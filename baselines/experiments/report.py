@@ -682,6 +682,16 @@ def experiment6(ctx: Context) -> list[str]:
             )
             + f"; its worst family is `{worst.family}` ({worst.ratio:.2f} x, {worst.completed:.0%} completed)."
         )
+    lcrs = next((r for r in rows if r.agent == "lcrs" and r.family == "rects"), None)
+    if lcrs is not None and ctx.by_theta.get(1.0):
+        one = float(np.mean([window_mean(r, *ctx.window) for r in ctx.by_theta[1.0]]))
+        verdicts.append(
+            f"LCRS's 54-state table does not depend on a layout. Trained on many layouts, frozen LCRS takes "
+            f"{lcrs.t80_train:.0f} steps on train-split layouts 0-{plan.gen_layouts - 1}; trained on one field "
+            f"as the paper does (experiment 1, theta = 100 %, layouts 0-{plan.trials - 1}), it takes {one:.0f} "
+            f"over episodes {ctx.window[0]}-{ctx.window[1] - 1} while still learning there "
+            f"({lcrs.t80_train / one:.2f} x)."
+        )
     md += [f"- {v}" for v in verdicts] + [""]
     best = min((r for r in rows if r.agent in learners and r.family == "rects"), key=lambda r: r.t80_test, default=None)
     planner = min(
