@@ -21,6 +21,7 @@ robot; every mode observes from its true pose.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -262,6 +263,24 @@ _DY = {s: np.stack([_OFFSETS[(s, h)][0] for h in range(8)]) for s in EGO_SCALES}
 _DX = {s: np.stack([_OFFSETS[(s, h)][1] for h in range(8)]) for s in EGO_SCALES}
 
 
+@functools.cache
+def _band_tables(body: Any) -> tuple[np.ndarray, ...]:
+    """Per direction d: the band's flat offsets (padded with 0), its counts per step (padded with the last, so
+    index -1 reads as a Python list's), its depth, flat step, dx and dy; for :meth:`EgoBatch.sense`."""
+    bands = [body.band(d) for d in range(8)]
+    length = max(len(o) for o, _ in bands)
+    width = max(len(u) for _, u in bands)
+    offs = np.zeros((8, length), dtype=np.int64)
+    upto = np.zeros((8, width), dtype=np.int64)
+    for d, (o, u) in enumerate(bands):
+        offs[d, : len(o)] = o
+        upto[d] = list(u) + [u[-1]] * (width - len(u))
+    dx = np.array([geometry.HEADING_DIRS[d][0] for d in range(8)], dtype=np.int64)
+    dy = np.array([geometry.HEADING_DIRS[d][1] for d in range(8)], dtype=np.int64)
+    depth = np.array(body.strip_depth, dtype=np.int64)
+    return offs, upto, depth, dy * body.stride + dx, dx, dy
+
+
 class EgoBatch:
     """The egocentric maps of N robots in stacked arrays (the vector env): robot i's :class:`EgoMaps` is bound
     to row i (:meth:`bind`), so its own updates land here, and :meth:`crops` crops every robot at once."""
@@ -282,6 +301,55 @@ class EgoBatch:
         ego.bound = True
         if state is not None:
             ego._rebuild_counts(state)
+
+    def sense(
+        self,
+        cells: np.ndarray,
+        headings: np.ndarray,
+        steps: np.ndarray,
+        body: Any,
+        blocked: np.ndarray,
+        blocked_base: np.ndarray,
+        rows: Any = None,
+    ) -> None:
+        """:meth:`EgoMaps.sense` of the robots ``rows`` (all by default) at once, for band sensors and noise-free
+        ``steps`` (N, 3): the cells marked are the same, and as those sets are disjoint (a band the body can travel
+        holds no obstacle cell), so are the maps and counts. ``blocked[blocked_base[j] + cell]`` is robot j's
+        layout's obstacle table."""
+        h, w = self.shape
+        ids = np.arange(len(self.known)) if rows is None else np.asarray(rows)
+        offs, upto, depth, step, dx, dy = _band_tables(body)
+        row, col = np.divmod(cells, w)
+        d = sensors.SENSOR_DIRS[headings]  # (n, 3)
+        k = steps.astype(np.int64)
+        margin, big = body.radius, 1 << 30
+        room_x = np.where(dx[d] > 0, w - 1 - margin - col[:, None], np.where(dx[d] < 0, col[:, None] - margin, big))
+        room_y = np.where(dy[d] > 0, h - 1 - margin - row[:, None], np.where(dy[d] < 0, row[:, None] - margin, big))
+        inside = np.minimum(room_x, room_y)
+        free_to = np.minimum(np.minimum(k - 1, depth[d]), inside)
+        seen = k <= np.minimum(depth[d] + 1, inside)
+        base = (ids * (h * w) + cells)[:, None, None]
+        free = np.arange(offs.shape[1]) < upto[d, free_to][..., None]
+        self._mark((base + offs[d])[free], FREE, h * w)
+        fp = body.footprint[0] + body.footprint[1]
+        reach = np.where(seen, k, 0)  # where the reading saw nothing, a harmless index (masked out below)
+        touched = (cells[:, None] + reach * step[d])[..., None] + fp  # (n, 3, footprint)
+        hit = blocked[blocked_base[:, None, None] + touched] & seen[..., None]
+        self._mark((ids[:, None, None] * (h * w) + touched)[hit], OBSTACLE, h * w)
+
+    def _mark(self, cells: np.ndarray, value: int, size: int) -> None:
+        """Mark the unknown ones of ``cells`` (flat over every robot's map, ``size`` cells each) and count them."""
+        flat = self.known.reshape(-1)
+        new = np.unique(cells[flat[cells] == UNKNOWN])
+        if not len(new):
+            return
+        flat[new] = value
+        env, local = np.divmod(new, size)
+        r, c = np.divmod(local, self.shape[1])
+        channel = "free" if value == FREE else "obstacle"
+        for s, by in self.counts.items():
+            a = by[channel]
+            np.add.at(a.reshape(-1), (env * a.shape[1] + r // s) * a.shape[2] + c // s, 1)
 
     def crops(self, state: np.ndarray, cells: np.ndarray, headings: np.ndarray, rows: Any = None) -> np.ndarray:
         """:meth:`EgoMaps.crops` (no misread) of the robots ``rows`` (all by default) at once: ``state`` their

@@ -107,11 +107,13 @@ class SweepFieldVectorEnv(VectorEnv):
         # serves every env (pinned), i times the table's size when each env has its own.
         if self.pinned is not None:
             self.reach = lay.reach.ravel()
+            self.blocked = lay.blocked.ravel()  # the egocentric maps' sensing reads it
             self.sensor = lay.sensor_steps.ravel()
             self.band = lay.band_steps.ravel()
             self.reach_base = self.table_base = np.zeros(n, dtype=np.int64)
         else:  # N slots of tables; env i reads slot env_slot[i]
             self.reach = np.zeros(n * nc, dtype=bool)
+            self.blocked = np.zeros(n * nc, dtype=bool) if self.egos is not None else None
             self.sensor = np.zeros(n * 8 * nc, dtype=np.int16)
             self.band = self.sensor if cfg.sensor_model == "band" else np.zeros(n * 8 * nc, dtype=np.int16)
             self.reach_base, self.table_base = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
@@ -213,6 +215,8 @@ class SweepFieldVectorEnv(VectorEnv):
                 del self.slot_of[self.slot_seed[slot]]
             nc = self.ncells
             self.reach[slot * nc : (slot + 1) * nc] = lay.reach.ravel()
+            if self.blocked is not None:
+                self.blocked[slot * nc : (slot + 1) * nc] = lay.blocked.ravel()
             self.sensor[8 * slot * nc : 8 * (slot + 1) * nc] = lay.sensor_steps.ravel()
             if self.band is not self.sensor:
                 self.band[8 * slot * nc : 8 * (slot + 1) * nc] = lay.band_steps.ravel()
@@ -546,10 +550,13 @@ class SweepFieldVectorEnv(VectorEnv):
         feats = observations.features(d, fs, misread, heading, alpha, cfg.far_range)
         if cfg.obs_mode == "features":
             return feats, info
-        for j, i in enumerate(envs):
-            steps = tuple(int(k) for k in ks[j])  # the noise-free steps read above
-            self.egos[i].sense_reading(int(self.cell[i]), int(heading[j]), steps, d[j])
         rows = None if isinstance(idx, slice) else np.asarray(envs)
+        if cfg.sensor_noise or cfg.sensor_model != "band":  # env by env (EgoMaps.sense_reading)
+            for j, i in enumerate(envs):
+                steps = tuple(int(k) for k in ks[j])  # the noise-free steps read above
+                self.egos[i].sense_reading(int(self.cell[i]), int(heading[j]), steps, d[j])
+        else:
+            self.ego_batch.sense(self.cell[idx], heading, ks, self.body, self.blocked, self.reach_base[idx], rows)
         maps = self.ego_batch.crops(self.state[idx], self.cell[idx], heading, rows)
         for j in np.flatnonzero(misread):  # the swept channel inverted in front: env by env
             i = envs[j]
