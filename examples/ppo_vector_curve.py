@@ -40,7 +40,9 @@ def main() -> None:
     episodes = agent.learn(args.steps)
     wall = time.perf_counter() - t0
     x, y = np.array(agent.episode_ends), np.array([e.steps for e in episodes])
-    below = x[np.convolve(y, np.ones(20) / 20, mode="same") < rand / 2]
+    k = 20
+    mean = np.convolve(y, np.ones(k) / k, mode="valid")  # the mean of episodes j-19..j, at x[j]
+    below = x[k - 1 :][mean < rand / 2]
     first = f"{below[0]:,} env steps ({below[0] / agent.num_timesteps * wall:.0f} s)" if len(below) else "never"
     import matplotlib
 
@@ -49,9 +51,8 @@ def main() -> None:
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     ax.plot(x, y, ".", ms=2, alpha=0.4, label="one training episode")
-    k = 20
     if len(y) >= k:
-        ax.plot(x[k - 1 :], np.convolve(y, np.ones(k) / k, mode="valid"), lw=2, label=f"mean of {k}")
+        ax.plot(x[k - 1 :], mean, lw=2, label=f"mean of {k}")
     ax.axhline(rand, color="k", ls="--", lw=1, label=f"uniform random ({rand:.0f})")
     ax.axhline(rand / 2, color="k", ls=":", lw=1, label="half of random")
     ax.set_xlabel("env steps trained (16 envs)")
