@@ -251,7 +251,9 @@ class PPOVector:
         n, t_len = cfg.num_envs, cfg.num_steps
         updates = -(-total_timesteps // cfg.batch_size)
         if self._obs is None:
-            self._obs, _ = envs.reset(seed=self.seed)
+            # One independent seed per env (seed + i would make seeds 0, 1, 2 share most of their envs' streams).
+            env_seeds = np.random.SeedSequence(self.seed).generate_state(n, dtype=np.uint64) % 2**62
+            self._obs, _ = envs.reset(seed=[int(x) for x in env_seeds])
             self._autoreset = np.zeros(n, dtype=bool)  # env i's next step is a reset step
             self._ep_steps = np.zeros(n, dtype=np.int64)
             self._ep_ret = np.zeros(n)
@@ -311,11 +313,9 @@ class PPOVector:
             b_logp, b_adv = logprobs.reshape(-1)[keep], adv.reshape(-1)[keep]
             b_ret, b_val = returns.reshape(-1)[keep], values[:t_len].reshape(-1)[keep]
             size = int(keep.sum())
-            mb = max(1, size // cfg.num_minibatches)
             for _ in range(cfg.update_epochs):
                 order = torch.randperm(size, generator=self.gen)
-                for lo in range(0, size, mb):
-                    idx = order[lo : lo + mb]
+                for idx in torch.tensor_split(order, cfg.num_minibatches):  # num_minibatches of equal size (+-1)
                     self._update(_index(b_obs, idx), b_act[idx], b_logp[idx], b_adv[idx], b_ret[idx], b_val[idx])
             timing.update += time.perf_counter() - t0
             self.num_timesteps += cfg.batch_size
@@ -377,17 +377,23 @@ class PPOVector:
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | PathLike[str]) -> None:
-        """Write the model atomically: the weights, the config and the steps trained (plain data only)."""
+        """Write the model atomically: the weights, the optimizer's state, the config and the steps trained (plain
+        data only). A later ``learn`` anneals its learning rate afresh over its own budget."""
+        try:
+            config = json.dumps(asdict(self.config))
+        except TypeError as err:
+            raise ValueError(f"cannot save: the config's env_kwargs must be plain JSON values ({err})") from None
         buf = io.BytesIO()
         torch.save(
             {
                 "format": FORMAT,
                 "version": VERSION,
-                "config": json.dumps(asdict(self.config)),
+                "config": config,
                 "env_id": self.env_id,
                 "seed": self.seed,
                 "num_timesteps": self.num_timesteps,
                 "state_dict": self.net.state_dict(),
+                "optimizer": self.optimizer.state_dict(),
             },
             buf,
         )
@@ -411,6 +417,7 @@ class PPOVector:
             config, seed=data["seed"] if seed is None else seed, env_id=data["env_id"], deterministic=deterministic
         )
         agent.net.load_state_dict(data["state_dict"])
+        agent.optimizer.load_state_dict(data["optimizer"])
         agent.num_timesteps = int(data["num_timesteps"])
         return agent
 

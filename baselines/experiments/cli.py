@@ -23,7 +23,7 @@ from pathlib import Path
 from baselines.experiments.compare import compare_specs, write_outputs
 from baselines.experiments.jobs import Executor, RunSpec, execute
 from baselines.experiments.plan import FULL, QUICK, STAGES
-from baselines.experiments.registry import REGISTRY
+from baselines.experiments.registry import REGISTRY, entry
 from baselines.experiments.report import build_report
 from baselines.experiments.reproduce import reproduce
 from lcrs_agent.cli import check_env_args, one_line_errors, out_folder, parse_kv
@@ -175,7 +175,12 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
         "the train split and of the test split of every family (experiment 6)",
     )
     p.add_argument("--budget", type=int, default=1_000_000, help="generalize: env steps of training per learner")
-    p.add_argument("--layouts", type=int, default=100, help="generalize: evaluation layouts per split and family")
+    p.add_argument(
+        "--layouts",
+        type=int,
+        default=100,
+        help="generalize: evaluation layouts per split and family (each episode cut at 20 000 steps)",
+    )
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
     p.add_argument("--no-media", action="store_true", help="skip the videos and final-field pictures")
     p.add_argument("--no-progress", action="store_true")
@@ -250,7 +255,21 @@ def _compare_generalize(args: argparse.Namespace, agents: list[str], env_kwargs:
     """``--protocol generalize``: experiment 6 for ``agents``; writes summary.md and records.json."""
     from baselines.experiments.generalize import Generalization, generalize_table, transfer_markdown
 
+    ignored = [
+        flag
+        for flag, given in (
+            ("--agent-arg", args.agent_arg),
+            ("--sb3-steps", args.sb3_steps is not None),
+            ("--sb3-budget-factor", args.sb3_budget_factor != 1.0),
+            ("--coverage-goal", args.coverage_goal is not None),
+        )
+        if given
+    ]
+    if ignored:
+        raise SystemExit(f"error: --protocol generalize takes no {', '.join(ignored)} (its budget is --budget)")
     with one_line_errors(), FolderLock(out):
+        for a in agents:
+            entry(a)
         gen = Generalization(args.budget, args.layouts).to_dict()
         if "layout_seed" in env_kwargs or "layout_family" in env_kwargs:
             raise ValueError("--protocol generalize chooses the layouts: give no layout_seed or layout_family")

@@ -106,7 +106,9 @@ def run_generalize(agent: str, seed: int, env_kwargs: dict[str, Any], settings: 
         results = policy.learn(gen.budget)
         budget = policy.num_timesteps
     elif spec.kind == "planner":
-        policy = spec.target.for_config(gym.make(sweep_env.ENV_ID, **kwargs).unwrapped.config, seed=seed)
+        from sweep_env.config import config_from
+
+        policy = spec.target.for_config(config_from(dict(kwargs)), seed=seed)
     else:
         policy = spec.target(seed)
     eval_seed = seed + EVAL_SEED_OFFSET
@@ -122,6 +124,7 @@ def run_generalize(agent: str, seed: int, env_kwargs: dict[str, Any], settings: 
     for i, (split, family, layout_seed) in enumerate(gen.cases()):
         env = _eval_env(spec, {**base, "layout_seed": layout_seed, "layout_family": family})
         res = run_episode(env, policy, seed=episode_seed(eval_seed, i), curve_every=CURVE_EVERY)
+        env.close()
         rec = _episodes([res], 1)[0]
         rec.update(split=split, family=family, layout_seed=layout_seed, lower_bound_steps=res.lower_bound_steps)
         evals.append(rec)

@@ -39,6 +39,7 @@ from baselines.experiments.plan import (
 )
 from baselines.experiments.plots import plot_coverage_curves, plot_step_curves, save_figure
 from baselines.experiments.protocol import TrialRecord, window_mean
+from baselines.experiments.registry import REGISTRY
 from sweep_env.files import read_json, write_bytes, write_text
 
 PAPER_ORDER = sorted(PAPER_TABLE4, key=PAPER_TABLE4.get)
@@ -695,7 +696,9 @@ def experiment6(ctx: Context) -> list[str]:
     md += [f"- {v}" for v in verdicts] + [""]
     best = min((r for r in rows if r.agent in learners and r.family == "rects"), key=lambda r: r.t80_test, default=None)
     planner = min(
-        (r for r in rows if r.agent not in learners and r.family == "rects"), key=lambda r: r.t80_test, default=None
+        (r for r in rows if REGISTRY[r.agent].kind == "planner" and r.family == "rects"),
+        key=lambda r: r.t80_test,
+        default=None,
     )
     if best and planner:
         ctx.findings.append(
@@ -965,7 +968,7 @@ def verdict_lines(ctx: Context) -> list[str]:
             flat, falls5, lo5, hi5, r80 = fig5
             parts.append(
                 f"**Fig. 5's second half** {'reproduces' if falls5 else 'does not reproduce'} (ratio "
-                f"theta 100 % / 50 % at S_t = 80 %: {r80:.2f})"
+                f"theta 100 % / 50 % at S_t = 80 %: {r80:.3f}; a clear fall is <= 0.90)"
             )
         if learners and planners:
             bl, bp = min(learners, key=lower.get), min(planners, key=lower.get)
