@@ -18,6 +18,7 @@ import numpy as np
 
 from baselines.experiments.jobs import RunSpec
 from baselines.experiments.protocol import TrialRecord
+from baselines.experiments.registry import entry
 from sweep_env.files import read_json
 
 # The paper's own numbers (NOTES.md).
@@ -122,9 +123,10 @@ class Plan:
     adaptive_agents: tuple[str, ...] = ("lcrs_theta_local", "lcrs_theta_schedule")
     """Experiment 7: the adaptive-theta designs, the paper's protocol (``trials``, ``episodes``), against
     experiment 1's theta = 100 % and best fixed theta."""
-    noise_agents: tuple[str, ...] = ("lcrs", "lcrs_robust", "sarsa_s", "ppo", "random_bounce", "ba_star")
+    noise_agents: tuple[str, ...] = ("lcrs", "lcrs_robust", "sarsa_s", "ppo_vector", "random_bounce", "ba_star")
     """Experiment 8: these agents under each noise setting, ``noise_trials`` trials, theta = 100 %; PPO trains on
-    the steps of the LCRS run of its trial and setting (the planners take the true pose from info)."""
+    the steps of the LCRS run of its trial and setting (the planners take the true pose from info). The PPO is
+    ``ppo_vector``: SB3's ``ppo`` takes about 200 s a run on 2 cores, over 2 h for the stage's 40 runs."""
     noise_trials: int = 5
     noise_flips: tuple[float, ...] = (0.0, 0.05, 0.1, 0.2, 0.3)
     noise_motion: tuple[float, ...] = (1.0, 2.0)
@@ -279,7 +281,7 @@ def noise_settings(plan: Plan) -> dict[str, dict[str, Any]]:
 def noise_spec(plan: Plan, agent: str, setting: dict[str, Any], trial: int) -> RunSpec:
     """One run of experiment 8: ``agent`` at theta = 100 % under ``setting``'s noise."""
     env = {**plan.env_kwargs, **setting, "theta": 1.0}
-    if agent in DEEP:
+    if entry(agent).learns_on_budget:
         budget = None if plan.deep_steps else noise_spec(plan, "lcrs", setting, trial).key
         return RunSpec(agent, trial, plan.episodes, env, budget_from=budget, sb3_steps=plan.deep_steps)
     if not setting and agent in VARIANTS:  # the noise-free runs are experiments 1-2's
@@ -352,7 +354,7 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
         for a in plan.noise_agents
         for t in range(plan.noise_trials)
     ]
-    if any(a in DEEP for a in plan.noise_agents):  # the LCRS runs the SB3 budgets come from
+    if any(entry(a).learns_on_budget for a in plan.noise_agents):  # the LCRS runs the deep budgets come from
         noise += [
             (f"exp8 budget {name}", noise_spec(plan, "lcrs", setting, t))
             for name, setting in noise_settings(plan).items()
