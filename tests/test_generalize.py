@@ -52,3 +52,9 @@ def test_table_by_hand():
     (row,) = generalize_table([a, b])
     assert (row.agent, row.family, row.t80_train, row.t80_test, row.seeds) == ("x", "rooms", 1500, 2000, 2)
     assert row.ratio == pytest.approx(2000 / 1500) and row.completed == 0.5 and row.t80_lower == 10.0
+
+
+def test_a_planner_runs_untrained_on_every_case():
+    rec = run_generalize("ba_star", 0, TINY, Generalization(budget=1, layouts=1, max_steps=3000).to_dict())
+    assert rec.budget_steps == 0 and rec.episodes == []
+    assert len(rec.eval_episodes) == 1 + len(LAYOUT_FAMILIES) and all(e["terminated"] for e in rec.eval_episodes)

@@ -108,7 +108,8 @@ def run_generalize(agent: str, seed: int, env_kwargs: dict[str, Any], settings: 
     elif spec.kind == "planner":
         from sweep_env.config import config_from
 
-        policy = spec.target.for_config(config_from(dict(kwargs)), seed=seed)
+        env_only = {k: v for k, v in kwargs.items() if k != "max_episode_steps"}  # a gym.make keyword
+        policy = spec.target.for_config(config_from(env_only), seed=seed)
     else:
         policy = spec.target(seed)
     eval_seed = seed + EVAL_SEED_OFFSET
