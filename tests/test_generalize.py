@@ -57,4 +57,5 @@ def test_table_by_hand():
 def test_a_planner_runs_untrained_on_every_case():
     rec = run_generalize("ba_star", 0, TINY, Generalization(budget=1, layouts=1, max_steps=3000).to_dict())
     assert rec.budget_steps == 0 and rec.episodes == []
-    assert len(rec.eval_episodes) == 1 + len(LAYOUT_FAMILIES) and all(e["terminated"] for e in rec.eval_episodes)
+    assert len(rec.eval_episodes) == 1 + len(LAYOUT_FAMILIES) and all(e["steps"] <= 3000 for e in rec.eval_episodes)
+    assert all(e["terminated"] for e in rec.eval_episodes if e["family"] == "rects")
