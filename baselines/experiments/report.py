@@ -823,7 +823,8 @@ def experiment8(ctx: Context) -> list[str]:
         "## Experiment 8: noise (the paper's future work 3)",
         "",
         f"Each agent at theta = 100 % under each noise setting, {plan.noise_trials} trials (trial i: layout seed "
-        f"i), mean steps to the goal over episodes {lo}-{hi - 1} (SB3: its training episodes there), then over "
+        f"i), mean steps to the goal over episodes {lo}-{hi - 1} (ppo_vector: the training episodes of that index, "
+        "from its 16 envs, on the LCRS run's step budget), then over "
         "trials, with the share of those episodes that reached the goal. The planners take the robot's true pose "
         "from info (the env offers no dead-reckoned one), so motion noise moves them off their lattice but never "
         "misleads them about where they are.",
