@@ -668,30 +668,45 @@ def experiment6(ctx: Context) -> list[str]:
         "",
     ]
     verdicts = []
+    # The two sets of rects layouts differ in difficulty too: agents that learn nothing measure by how much.
+    fixed = {r.agent: r.ratio for r in rows if r.agent not in learners and r.family == "rects"}
+    if fixed:
+        lo, hi = min(fixed.values()), max(fixed.values())
+        how = "harder than" if lo > 1 else "easier than" if hi < 1 else "about as hard as"
+        verdicts.append(
+            f"The held-out `rects` layouts are {how} train-split layouts 0-"
+            f"{plan.gen_layouts - 1} for agents that learn nothing: "
+            + ", ".join(f"{a} {v:.2f} x" for a, v in fixed.items())
+            + " (the same zero-overlap lower bound on both sets). A learner's own ratio is read against that range."
+        )
     for a in learners:
         mine = {r.family: r for r in rows if r.agent == a}
         if "rects" not in mine:
             continue
         worst = max(mine.values(), key=lambda r: r.ratio)
         same = mine["rects"].ratio
+        if not fixed:
+            judged = ""
+        elif same <= hi * 1.05:
+            judged = " (within the range of the agents that learn nothing: no sign that it fits its training layouts)"
+        else:
+            judged = " (above the range of the agents that learn nothing: it does worse on layouts it never saw)"
         verdicts.append(
-            f"`{a}`: on held-out `rects` layouts it takes {same:.2f} x its steps on the training distribution "
-            + (
-                "(what it learned transfers to new layouts of its family)"
-                if same <= 1.15
-                else "(it does worse on new layouts)"
-            )
+            f"`{a}`: on held-out `rects` layouts it takes {same:.2f} x its steps on the training distribution"
+            + judged
             + f"; its worst family is `{worst.family}` ({worst.ratio:.2f} x, {worst.completed:.0%} completed)."
         )
     lcrs = next((r for r in rows if r.agent == "lcrs" and r.family == "rects"), None)
     if lcrs is not None and ctx.by_theta.get(1.0):
-        one = float(np.mean([window_mean(r, *ctx.window) for r in ctx.by_theta[1.0]]))
+        per = [window_mean(r, *ctx.window) for r in ctx.by_theta[1.0]]
+        one, mid = float(np.mean(per)), float(np.median(per))
         verdicts.append(
             f"LCRS's 54-state table does not depend on a layout. Trained on many layouts, frozen LCRS takes "
             f"{lcrs.t80_train:.0f} steps on train-split layouts 0-{plan.gen_layouts - 1}; trained on one field "
             f"as the paper does (experiment 1, theta = 100 %, layouts 0-{plan.trials - 1}), it takes {one:.0f} "
-            f"over episodes {ctx.window[0]}-{ctx.window[1] - 1} while still learning there "
-            f"({lcrs.t80_train / one:.2f} x)."
+            f"(median over trials {mid:.0f}) over episodes {ctx.window[0]}-{ctx.window[1] - 1} while still "
+            f"learning there: {'more' if lcrs.t80_train > mid else 'fewer'} steps than the median field's own "
+            "training gives."
         )
     md += [f"- {v}" for v in verdicts] + [""]
     best = min((r for r in rows if r.agent in learners and r.family == "rects"), key=lambda r: r.t80_test, default=None)
