@@ -10,6 +10,7 @@ start pose is the episode's, reset seed 0).
 from __future__ import annotations
 
 import argparse
+from functools import partial
 
 import gymnasium as gym
 import numpy as np
@@ -18,12 +19,16 @@ import sweep_env  # noqa: F401  (registers SweepField-v0)
 from baselines.planners import BAStar, PoseObservation, SpiralSTC
 from lcrs_agent import run_episode
 
-PLANNERS = {"ba_star": BAStar, "spiral_stc": SpiralSTC}
+PLANNERS = {"ba_star": BAStar, "ba_star_full": partial(BAStar, lane_shift="full"), "spiral_stc": SpiralSTC}
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--planners", default="ba_star,spiral_stc", help="comma-separated, from: ba_star, spiral_stc")
+    p.add_argument(
+        "--planners",
+        default="ba_star,spiral_stc",
+        help="comma-separated, from: ba_star, ba_star_full (lane_shift='full'), spiral_stc",
+    )
     p.add_argument("--seeds", type=int, default=10, help="layout seeds 0 .. N-1")
     p.add_argument("--cap", type=int, default=30_000, help="step limit of an episode")
     args = p.parse_args()

@@ -113,3 +113,16 @@ def test_pose_observation_passes_the_pose_and_nothing_else():
 def test_planner_arguments_are_checked():
     with pytest.raises(ValueError, match="lane_gain must be in \\(0, 1\\]"):
         BAStar(lane_gain=0)
+
+
+def test_full_width_lane_shifts_need_fewer_steps_on_the_papers_field():
+    # Lanes 20 px apart (two axis steps) instead of 17 (an axis and a diagonal step): fewer lanes, no more rotations.
+    steps = {}
+    for shift in BAStar.LANE_SHIFTS:
+        env = PoseObservation(gym.make("SweepField-v0", layout_seed=0, max_episode_steps=30_000))
+        res = run_episode(env, BAStar.for_config(env.unwrapped.config, seed=0, lane_shift=shift), seed=0)
+        assert res.terminated
+        steps[shift] = res.steps
+    assert steps["full"] < 0.95 * steps["diagonal"], steps
+    with pytest.raises(ValueError, match="lane_shift must be one of 'diagonal', 'full', got 'wide'"):
+        BAStar(lane_shift="wide")

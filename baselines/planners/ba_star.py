@@ -38,15 +38,25 @@ class BAStar(Planner):
     ``fresh_gain`` the fraction of the footprint a backtracking point must add (BA*'s uncovered cell).
     Backtracking looks for the nearest fresh point first, and only when none is left in reach for the
     nearest one that adds ``lane_gain``: the scraps along obstacles come last.
+
+    ``lane_shift`` is how it moves to the next lane: ``"diagonal"`` (the default, what every result of
+    result version 3 used) an axis step then a diagonal one, 17 px apart for the default robot; ``"full"``
+    two axis steps, 20 px (the robot's width), where they fit, else the diagonal shift.
     """
 
     name = "ba_star"
+    LANE_SHIFTS = ("diagonal", "full")
 
-    def __init__(self, *args, lane_gain: float = 0.3, fresh_gain: float = 0.5, **kwargs) -> None:
+    def __init__(
+        self, *args, lane_gain: float = 0.3, fresh_gain: float = 0.5, lane_shift: str = "diagonal", **kwargs
+    ) -> None:
         super().__init__(*args, **kwargs)
         for name, v in (("lane_gain", lane_gain), ("fresh_gain", fresh_gain)):
             if not 0.0 < v <= 1.0:
                 raise ValueError(f"{name} must be in (0, 1], got {v!r}")
+        if lane_shift not in self.LANE_SHIFTS:
+            raise ValueError(f"lane_shift must be one of {', '.join(map(repr, self.LANE_SHIFTS))}, got {lane_shift!r}")
+        self.lane_shift = lane_shift
         self.lane_gain = max(1, round(lane_gain * self.gain_max))
         self.fresh_gain = max(1, round(fresh_gain * len(self._fp_x)))
         self.backtracks = 0
@@ -109,8 +119,9 @@ class BAStar(Planner):
     def shift(self, lane: int, back: int) -> Actions:
         """Move to the next lane on the first side (north, else south; east, else west) to run ``back`` along it.
 
-        A full shift is an axis step then a diagonal one; where it does not fit, the axis step alone gives a half
-        lane along the obstacle. False if no side is useful.
+        A full shift is an axis step then a diagonal one (``lane_shift="full"``: two axis steps where both fit);
+        where it does not fit, the axis step alone gives a half lane along the obstacle. False if no side is
+        useful.
         """
         sides = (2, 6) if lane in (0, 4) else (0, 4)
         for v in sides:
@@ -120,6 +131,13 @@ class BAStar(Planner):
             p2 = (p1[0] + m2[0], p1[1] + m2[1])
             if self.status(p1) < 0:
                 continue
+            p3 = (p1[0] + m1[0], p1[1] + m1[1])  # two axis steps: the lanes a robot's width apart
+            if self.lane_shift == "full" and self.useful(p3) and self.status(p3) > 0 and self.useful(p2):
+                if not (yield from self.go(v)):
+                    continue
+                if (yield from self.go(v)):
+                    return True
+                return self.useful(self.target(back)) or self.useful(self.pos)
             if self.useful(p2):
                 if not (yield from self.go(v)):
                     continue
