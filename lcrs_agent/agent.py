@@ -173,6 +173,10 @@ class LCRSAgent:
     def from_state_dict(cls, data: dict[str, Any]) -> LCRSAgent:
         return checkpoint.from_dict(cls, data)
 
+    def seed_actions(self, seed: int) -> None:
+        """Reseed the RNG that selection (and generation) draws from, as the deep learners' method of that name."""
+        self.rng = random.Random(seed)
+
     def save(self, path: str | PathLike[str], metadata: dict[str, Any] | None = None) -> None:
         """Write a versioned JSON checkpoint atomically (temp file + rename). Call between episodes."""
         write_json(path, self.state_dict(metadata))

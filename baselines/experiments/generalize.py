@@ -18,13 +18,11 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 import sweep_env
-from baselines.experiments.protocol import CURVE_EVERY, TrialRecord, _episodes, deep_learner
+from baselines.experiments.protocol import CURVE_EVERY, TrialRecord, _episodes, agent_env, deep_learner
 from baselines.experiments.registry import entry
-from baselines.planners import PoseObservation
 from lcrs_agent.runner import episode_seed, run_episode
 from sweep_env.config import LAYOUT_FAMILIES, check_int
 
@@ -66,16 +64,6 @@ class Generalization:
         return train + test
 
 
-def _eval_env(spec: Any, kwargs: dict[str, Any]) -> gym.Env:
-    """The env an agent acts in: its variant's (LCRS), with its pose (planners) or plain."""
-    if spec.kind == "lcrs":
-        from lcrs_agent import make_variant_env
-
-        return make_variant_env(spec.target, **kwargs)
-    env = gym.make(sweep_env.ENV_ID, **kwargs)
-    return PoseObservation(env) if spec.kind == "planner" else env
-
-
 def run_generalize(agent: str, seed: int, env_kwargs: dict[str, Any], settings: dict[str, Any]) -> TrialRecord:
     """One run of Experiment 6: train ``agent`` (seed ``seed``) on the train split of rects, then evaluate."""
     gen = Generalization(**{**settings, "families": tuple(settings.get("families", LAYOUT_FAMILIES))})
@@ -113,17 +101,13 @@ def run_generalize(agent: str, seed: int, env_kwargs: dict[str, Any], settings: 
     else:
         policy = spec.target(seed)
     eval_seed = seed + EVAL_SEED_OFFSET
-    if hasattr(policy, "seed_actions"):
+    if hasattr(policy, "seed_actions"):  # the learners: frozen actions from their own, reseeded RNG
         policy.seed_actions(eval_seed)
-    if spec.kind == "lcrs":
-        import random
-
-        policy.rng = random.Random(eval_seed)  # frozen selection from its own RNG, as lcrs_agent.evaluate
     evals = []
     base = {k: v for k, v in kwargs.items() if k != "layout_split"}
     base["max_episode_steps"] = gen.max_steps
     for i, (split, family, layout_seed) in enumerate(gen.cases()):
-        env = _eval_env(spec, {**base, "layout_seed": layout_seed, "layout_family": family})
+        env = agent_env(spec, {**base, "layout_seed": layout_seed, "layout_family": family})
         res = run_episode(env, policy, seed=episode_seed(eval_seed, i), curve_every=CURVE_EVERY)
         env.close()
         rec = _episodes([res], 1)[0]

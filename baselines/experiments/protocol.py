@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -108,8 +107,14 @@ def _video_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
     return {**kwargs, "render_mode": "rgb_array", "max_episode_steps": cap}
 
 
-def _posed_env(kwargs: dict[str, Any]) -> gym.Env:
-    return PoseObservation(gym.make(sweep_env.ENV_ID, **kwargs))
+def agent_env(spec: Any, kwargs: dict[str, Any]) -> gym.Env:
+    """The env an agent of the registry acts in: its variant's (LCRS), with its pose (planners), or plain."""
+    if spec.kind == "lcrs":
+        from lcrs_agent import make_variant_env
+
+        return make_variant_env(spec.target, **kwargs)
+    env = gym.make(sweep_env.ENV_ID, **kwargs)
+    return PoseObservation(env) if spec.kind == "planner" else env
 
 
 def run_trial(
@@ -139,29 +144,23 @@ def run_trial(
     kwargs = {**trial_env_kwargs(env_kwargs or {}, trial), **spec.env}
     if robots != 1:
         return _run_team_trial(spec, trial, episodes, kwargs, agent_kwargs, robots)
-    video_kwargs = _video_kwargs(kwargs)
     t0 = time.perf_counter()
     seed = trial
     eval_seed = seed + EVAL_SEED_OFFSET
     results: list[Any]
     evals: list[Any] = []
     if spec.kind == "lcrs":
-        from lcrs_agent import evaluate, make_variant, make_variant_env, train
+        from lcrs_agent import evaluate, make_variant, train
 
         env, policy = make_variant(spec.target, seed=seed, agent_config=agent_kwargs, **kwargs)
         results = train(env, policy, episodes, seed=seed, curve_every=CURVE_EVERY)
         evals = evaluate(env, policy, eval_episodes, seed=eval_seed, curve_every=CURVE_EVERY)
         policy.learning = False
-        make_video_env = partial(make_variant_env, spec.target, **video_kwargs)
     elif spec.kind in ("fixed", "planner"):
-        env = gym.make(sweep_env.ENV_ID, **kwargs)
-        if spec.kind == "planner":
-            policy = spec.target.for_config(env.unwrapped.config, seed=seed)
-            env = PoseObservation(env)
-            make_video_env = partial(_posed_env, video_kwargs)
-        else:
-            policy = spec.target(seed)
-            make_video_env = partial(gym.make, sweep_env.ENV_ID, **video_kwargs)
+        env = agent_env(spec, kwargs)
+        policy = (
+            spec.target.for_config(env.unwrapped.config, seed=seed) if spec.kind == "planner" else spec.target(seed)
+        )
         results = [
             run_episode(env, policy, seed=episode_seed(seed, e), curve_every=CURVE_EVERY) for e in range(episodes)
         ]
@@ -169,19 +168,17 @@ def run_trial(
         if not budget_steps:
             raise ValueError(f"{agent} needs budget_steps (the LCRS run's steps in the same trial)")
         policy, kwargs = deep_learner(spec, kwargs, seed, agent_kwargs)
-        video_kwargs = _video_kwargs(kwargs)
         results = policy.learn(int(budget_steps))
         policy.seed_actions(eval_seed)
-        eval_env = gym.make(sweep_env.ENV_ID, **kwargs)
+        eval_env = agent_env(spec, kwargs)
         evals = [
             run_episode(eval_env, policy, seed=episode_seed(eval_seed, e), curve_every=CURVE_EVERY)
             for e in range(eval_episodes)
         ]
-        make_video_env = partial(gym.make, sweep_env.ENV_ID, **video_kwargs)
     else:  # pragma: no cover - the registry holds only these kinds
         raise ValueError(f"unknown agent kind {spec.kind!r}")
     if media is not None:
-        _write_media(policy, make_video_env(), media, episode_seed(eval_seed, 10**6), video)
+        _write_media(policy, agent_env(spec, _video_kwargs(kwargs)), media, episode_seed(eval_seed, 10**6), video)
     lower = next((r.lower_bound_steps for r in [*results, *evals] if r.lower_bound_steps is not None), None)
     return TrialRecord(
         agent=agent,
