@@ -253,7 +253,12 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
 
 def _compare_generalize(args: argparse.Namespace, agents: list[str], env_kwargs: dict, out: Path) -> int:
     """``--protocol generalize``: experiment 6 for ``agents``; writes summary.md and records.json."""
-    from baselines.experiments.generalize import Generalization, generalize_table, transfer_markdown
+    from baselines.experiments.generalize import (
+        Generalization,
+        check_free_layouts,
+        generalize_table,
+        transfer_markdown,
+    )
 
     ignored = [
         flag
@@ -271,12 +276,11 @@ def _compare_generalize(args: argparse.Namespace, agents: list[str], env_kwargs:
         for a in agents:
             entry(a)
         gen = Generalization(args.budget, args.layouts).to_dict()
-        if "layout_seed" in env_kwargs or "layout_family" in env_kwargs:
-            raise ValueError("--protocol generalize chooses the layouts: give no layout_seed or layout_family")
+        check_free_layouts(env_kwargs)
         specs = [
             RunSpec(a, t, 0, dict(env_kwargs), generalize=gen)
             for a in agents
-            for t in range(args.trials if REGISTRY[a].kind == "lcrs" or REGISTRY[a].learns_on_budget else 1)
+            for t in range(args.trials if REGISTRY[a].learns else 1)
         ]
         results = execute(specs, out / "runs", Executor(args.workers), progress=not args.no_progress)
         records = [results[s.key] for s in specs]

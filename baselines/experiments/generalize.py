@@ -64,14 +64,19 @@ class Generalization:
         return train + test
 
 
-def run_generalize(agent: str, seed: int, env_kwargs: dict[str, Any], settings: dict[str, Any]) -> TrialRecord:
-    """One run of Experiment 6: train ``agent`` (seed ``seed``) on the train split of rects, then evaluate."""
-    gen = Generalization(**{**settings, "families": tuple(settings.get("families", LAYOUT_FAMILIES))})
-    spec = entry(agent)
+def check_free_layouts(env_kwargs: dict[str, Any]) -> None:
+    """The protocol chooses the layouts: keywords that pin one are a ValueError."""
     if "layout_seed" in env_kwargs or "layout_family" in env_kwargs or env_kwargs.get("layout") is not None:
         raise ValueError(
             "the generalization protocol chooses the layouts: pass no layout_seed, layout_family or layout"
         )
+
+
+def run_generalize(agent: str, seed: int, env_kwargs: dict[str, Any], settings: dict[str, Any]) -> TrialRecord:
+    """One run of Experiment 6: train ``agent`` (seed ``seed``) on the train split of rects, then evaluate."""
+    gen = Generalization(**{**settings, "families": tuple(settings.get("families", LAYOUT_FAMILIES))})
+    spec = entry(agent)
+    check_free_layouts(env_kwargs)
     kwargs = {**env_kwargs, **spec.env, "layout_split": "train"}
     t0 = time.perf_counter()
     results: list[Any] = []

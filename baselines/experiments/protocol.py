@@ -139,7 +139,7 @@ def run_trial(
     """
     spec = entry(agent)
     agent_kwargs = dict(agent_kwargs or {})
-    if agent_kwargs and not (spec.kind == "lcrs" or spec.learns_on_budget):
+    if agent_kwargs and not spec.learns:
         raise ValueError(f"{agent} takes no agent_kwargs, got {sorted(agent_kwargs)}")
     kwargs = {**trial_env_kwargs(env_kwargs or {}, trial), **spec.env}
     if robots != 1:

@@ -39,6 +39,11 @@ class AgentEntry:
         """A deep learner, trained for a budget of env steps rather than a number of episodes."""
         return self.kind in ("sb3", "vector")
 
+    @property
+    def learns(self) -> bool:
+        """An agent that learns (LCRS variants and the deep learners), rather than a fixed policy or planner."""
+        return self.kind == "lcrs" or self.learns_on_budget
+
 
 REGISTRY: dict[str, AgentEntry] = {
     e.name: e
