@@ -180,11 +180,6 @@ class Timing:
     """Rollout forward passes (action sampling and values)."""
     update: float = 0.0
     """GAE and the gradient updates."""
-    steps: int = 0
-
-    @property
-    def total(self) -> float:
-        return self.env + self.forward + self.update
 
 
 def gae(
@@ -319,7 +314,6 @@ class PPOVector:
                     self._update(_index(b_obs, idx), b_act[idx], b_logp[idx], b_adv[idx], b_ret[idx], b_val[idx])
             timing.update += time.perf_counter() - t0
             self.num_timesteps += cfg.batch_size
-            timing.steps += cfg.batch_size
             if self.progress and (update + 1) % max(1, updates // 20) == 0:
                 recent = [e.steps for e in episodes[-20:] if e.terminated]
                 rate = (update + 1) * cfg.batch_size / (time.perf_counter() - t_start)
@@ -356,11 +350,7 @@ class PPOVector:
     def act(self, obs: Any) -> int:
         """The action in one env's observation (a features array or an egocentric dict)."""
         batch = {k: np.asarray(v)[None] for k, v in obs.items()} if isinstance(obs, dict) else np.asarray(obs)[None]
-        with torch.no_grad():
-            logits = self.net.actor(self.net.encode(_tensor(batch)))
-        if self.deterministic:
-            return int(logits.argmax(-1)[0])
-        return int(_sample(logits, self.gen)[0])
+        return int(self.act_batch(batch)[0])
 
     def seed_actions(self, seed: int) -> None:
         """Seed the generator ``act`` samples from (it also shuffles minibatches while training)."""
