@@ -218,45 +218,24 @@ class EgoMaps:
     def crops(self, state: np.ndarray, cell: int, heading: int, misread: bool = False) -> np.ndarray:
         """The (9, 36, 36) uint8 maps around a robot at ``cell`` facing ``heading``; ``misread``: the swept
         channel inverted over the field in front (the working cells of the footprint after a forward move)."""
-        lay, k = self.layout, EGO_SIZE
-        h, w = lay.shape
-        row, col = divmod(cell, lay.stride)
-        out = np.empty((3 * len(EGO_SCALES), k * k), dtype=np.uint8)
         if self.counts is None:
             self._rebuild_counts(state)
-        if misread:
+        counts = self.counts
+        if misread:  # crop a copy of the swept map (and its counts) with the front's working cells flipped
+            lay = self.layout
             front = cell + self.body.move_flat[heading] + self.body.footprint[0] + self.body.footprint[1]
             front = front[state[front] != 0]
-            frows, fcols = np.divmod(front, lay.stride)
             fsign = np.where(state[front] == 2, -1, 1)  # a swept cell now reads unswept, and the other way
-        for i, s in enumerate(EGO_SCALES):
-            dy, dx = _OFFSETS[(s, heading)]
-            y, x = row + dy, col + dx
-            if s == 1:
-                inside = (y >= 0) & (y < h) & (x >= 0) & (x < w)
-                flat = np.where(inside, y * lay.stride + x, 0)
-                known = self.known[flat]
-                swept = state[flat] == 2
-                if misread:
-                    swept ^= np.isin(flat, front)
-                obstacle, unknown = known == OBSTACLE, known == UNKNOWN
-                scale = 255
-            else:
-                c = self.counts[s]
-                by, bx = y // s, x // s
-                inside = (by >= 0) & (by < c["swept"].shape[0]) & (bx >= 0) & (bx < c["swept"].shape[1])
-                by, bx = np.where(inside, by, 0), np.where(inside, bx, 0)
-                counts = c["swept"]
-                if misread:
-                    counts = counts.copy()
-                    np.add.at(counts, (frows // s, fcols // s), fsign)
-                swept, obstacle = counts[by, bx], c["obstacle"][by, bx]
-                unknown = s * s - c["free"][by, bx] - obstacle
-                scale = 255 / (s * s)
-            out[3 * i] = np.where(inside, swept * scale, 0)
-            out[3 * i + 1] = np.where(inside, obstacle * scale, 255)
-            out[3 * i + 2] = np.where(inside, unknown * scale, 0)
-        return out.reshape(3 * len(EGO_SCALES), k, k)
+            state = state.copy()
+            state[front] = 3 - state[front]
+            frows, fcols = np.divmod(front, lay.stride)
+            counts = {sc: dict(by) for sc, by in counts.items()}
+            for sc, by in counts.items():
+                by["swept"] = by["swept"].copy()
+                np.add.at(by["swept"], (frows // sc, fcols // sc), fsign)
+        rows = {sc: {c: a[None] for c, a in by.items()} for sc, by in counts.items()}
+        cells, headings = np.array([cell]), np.array([heading])
+        return _crop_all(self.known[None], rows, state[None], cells, headings, self.layout.shape)[0]
 
 
 _DY = {s: np.stack([_OFFSETS[(s, h)][0] for h in range(8)]) for s in EGO_SCALES}  # [heading] -> (k * k,)
@@ -354,38 +333,51 @@ class EgoBatch:
     def crops(self, state: np.ndarray, cells: np.ndarray, headings: np.ndarray, rows: Any = None) -> np.ndarray:
         """:meth:`EgoMaps.crops` (no misread) of the robots ``rows`` (all by default) at once: ``state`` their
         swept maps (one row each), ``cells`` and ``headings`` theirs; the same values, element for element."""
-        n, k = len(cells), EGO_SIZE
-        known_all = self.known if rows is None else self.known[rows]
-        counts = (
-            self.counts if rows is None else {s: {c: a[rows] for c, a in by.items()} for s, by in self.counts.items()}
-        )
-        h, w = self.shape
-        row, col = np.divmod(cells, w)
-        out = np.empty((n, 3 * len(EGO_SCALES), k * k), dtype=np.uint8)
-        env = np.arange(n)[:, None]
-        for i, s in enumerate(EGO_SCALES):
-            y = row[:, None] + _DY[s][headings]
-            x = col[:, None] + _DX[s][headings]
-            if s == 1:
-                inside = (y >= 0) & (y < h) & (x >= 0) & (x < w)
-                flat = np.where(inside, y * w + x, 0) + env * (h * w)
-                known = known_all.ravel()[flat]
-                swept = state.ravel()[flat] == 2
-                obstacle, unknown = known == OBSTACLE, known == UNKNOWN
-                scale = 255
-            else:
-                c = counts[s]
-                bh, bw = c["swept"].shape[1:]
-                by, bx = y // s, x // s
-                inside = (by >= 0) & (by < bh) & (bx >= 0) & (bx < bw)
-                block = np.where(inside, by * bw + bx, 0) + env * (bh * bw)
-                swept, obstacle, free = (c[ch].ravel()[block] for ch in EGO_COUNTS)
-                unknown = s * s - free - obstacle
-                scale = 255 / (s * s)
-            out[:, 3 * i] = np.where(inside, swept * scale, 0)
-            out[:, 3 * i + 1] = np.where(inside, obstacle * scale, 255)
-            out[:, 3 * i + 2] = np.where(inside, unknown * scale, 0)
-        return out.reshape(n, 3 * len(EGO_SCALES), k, k)
+        known = self.known if rows is None else self.known[rows]
+        counts = self.counts
+        if rows is not None:
+            counts = {s: {c: a[rows] for c, a in by.items()} for s, by in counts.items()}
+        return _crop_all(known, counts, state, cells, headings, self.shape)
+
+
+def _crop_all(
+    known_all: np.ndarray,
+    counts: dict[int, dict[str, np.ndarray]],
+    state: np.ndarray,
+    cells: np.ndarray,
+    headings: np.ndarray,
+    shape: tuple[int, int],
+) -> np.ndarray:
+    """The (n, 9, 36, 36) uint8 crops of n robots: ``known_all`` and ``state`` (n, cells) their sensed and swept
+    maps, ``counts`` their block counts (n, blocks, blocks) per scale, in an array of ``shape``."""
+    n, k = len(cells), EGO_SIZE
+    h, w = shape
+    row, col = np.divmod(cells, w)
+    out = np.empty((n, 3 * len(EGO_SCALES), k * k), dtype=np.uint8)
+    env = np.arange(n)[:, None]
+    for i, s in enumerate(EGO_SCALES):
+        y = row[:, None] + _DY[s][headings]
+        x = col[:, None] + _DX[s][headings]
+        if s == 1:
+            inside = (y >= 0) & (y < h) & (x >= 0) & (x < w)
+            flat = np.where(inside, y * w + x, 0) + env * (h * w)
+            known = known_all.ravel()[flat]
+            swept = state.ravel()[flat] == 2
+            obstacle, unknown = known == OBSTACLE, known == UNKNOWN
+            scale = 255
+        else:
+            c = counts[s]
+            bh, bw = c["swept"].shape[1:]
+            by, bx = y // s, x // s
+            inside = (by >= 0) & (by < bh) & (bx >= 0) & (bx < bw)
+            block = np.where(inside, by * bw + bx, 0) + env * (bh * bw)
+            swept, obstacle, free = (c[ch].ravel()[block] for ch in EGO_COUNTS)
+            unknown = s * s - free - obstacle
+            scale = 255 / (s * s)
+        out[:, 3 * i] = np.where(inside, swept * scale, 0)
+        out[:, 3 * i + 1] = np.where(inside, obstacle * scale, 255)
+        out[:, 3 * i + 2] = np.where(inside, unknown * scale, 0)
+    return out.reshape(n, 3 * len(EGO_SCALES), k, k)
 
 
 def _room(pos: int, step: int, size: int, margin: int) -> int:
