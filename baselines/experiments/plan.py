@@ -110,6 +110,11 @@ class Plan:
     deep_trials: int = 3
     deep_steps: int | None = None
     """SB3 budget per trial; None: the steps of the LCRS (theta = 100 %) run of the same trial."""
+    deep_long_agents: tuple[str, ...] = ("ppo_vector_egocentric",)
+    """Deep learners that also train on ``deep_long_factors`` times the LCRS run's steps, ``deep_long_trials``
+    trials: does a deep learner catch up with more experience than LCRS had?"""
+    deep_long_factors: tuple[float, ...] = (1.0, 10.0)
+    deep_long_trials: int = 1
     env_kwargs: dict[str, Any] = field(default_factory=lambda: {"max_episode_steps": 30_000})
     """30k steps truncate only policies that never finish (the deterministic Heuristic loops for ever)."""
     readings: tuple[str, ...] = tuple(READINGS)
@@ -188,6 +193,8 @@ class Plan:
                 "noise_sensor",
                 "gen_learners",
                 "gen_fixed",
+                "deep_long_agents",
+                "deep_long_factors",
             )
             if k in d
         }
@@ -202,6 +209,7 @@ QUICK = Plan(
     thetas=(0.0, 0.5, 1.0),
     deep_trials=2,
     deep_steps=20_000,
+    deep_long_agents=(),
     env_kwargs={"max_episode_steps": 10_000},
     readings=("default", "front_field=footprint"),
     sens_trials=2,
@@ -246,6 +254,21 @@ def lcrs_spec(
 def heuristic_spec(plan: Plan, agent: str, trial: int, reading: Reading = DEFAULT_READING) -> RunSpec:
     """The run of a fixed policy (at theta = 100 %, which only alpha depends on)."""
     return RunSpec(agent, trial, plan.episodes, {**plan.env_kwargs, **reading.env, "theta": 1.0})
+
+
+def deep_spec(plan: Plan, agent: str, trial: int, factor: float = 1.0) -> RunSpec:
+    """A deep learner's run at theta = 100 %, on ``factor`` times the steps of the LCRS run of its trial (or of
+    ``plan.deep_steps``)."""
+    budget_from = None if plan.deep_steps else lcrs_spec(plan, 1.0, trial).key
+    return RunSpec(
+        agent,
+        trial,
+        plan.episodes,
+        {**plan.env_kwargs, "theta": 1.0},
+        budget_from=budget_from,
+        budget_factor=factor if budget_from else 1.0,
+        sb3_steps=round(plan.deep_steps * factor) if plan.deep_steps else None,
+    )
 
 
 def sensitivity_runs(plan: Plan) -> list[tuple[Reading, str, float, RunSpec]]:
@@ -323,23 +346,13 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
         paper += [(f"exp2 {v}", lcrs_spec(plan, 1.0, t, v)) for t in range(plan.trials)]
     for h in HEURISTICS + PLANNERS:
         paper += [(f"exp3 {h}", heuristic_spec(plan, h, t)) for t in range(plan.trials)]
-    deep = []
-    for d in DEEP:
-        for t in range(plan.deep_trials):
-            budget_from = None if plan.deep_steps else lcrs_spec(plan, 1.0, t).key
-            deep.append(
-                (
-                    f"exp3 {d}",
-                    RunSpec(
-                        d,
-                        t,
-                        plan.episodes,
-                        {**plan.env_kwargs, "theta": 1.0},
-                        budget_from=budget_from,
-                        sb3_steps=plan.deep_steps,
-                    ),
-                )
-            )
+    deep = [(f"exp3 {d}", deep_spec(plan, d, t)) for d in DEEP for t in range(plan.deep_trials)]
+    deep += [
+        (f"budget {a} x{f:g}", deep_spec(plan, a, t, f))
+        for a in plan.deep_long_agents
+        for f in plan.deep_long_factors
+        for t in range(plan.deep_long_trials)
+    ]
     sens = [(f"exp4 {r.name} {v} theta={th:.2f}", spec) for r, v, th, spec in sensitivity_runs(plan)]
     multi = [
         (f"exp5 {a} robots={k}", team_spec(plan, a, k, t))
