@@ -18,8 +18,9 @@ import numpy as np
 import sweep_env  # noqa: F401  (registers SweepField-v0)
 from baselines.planners import BAStar, PoseObservation, SpiralSTC
 from lcrs_agent import run_episode
+from sweep_env.config import LAYOUT_FAMILIES
 
-PLANNERS = {"ba_star": BAStar, "ba_star_full": partial(BAStar, lane_shift="full"), "spiral_stc": SpiralSTC}
+PLANNERS = {"ba_star": BAStar, "ba_star_diagonal": partial(BAStar, lane_shift="diagonal"), "spiral_stc": SpiralSTC}
 
 
 def main() -> None:
@@ -27,10 +28,11 @@ def main() -> None:
     p.add_argument(
         "--planners",
         default="ba_star,spiral_stc",
-        help="comma-separated, from: ba_star, ba_star_full (lane_shift='full'), spiral_stc",
+        help="comma-separated, from: ba_star, ba_star_diagonal (lane_shift='diagonal'), spiral_stc",
     )
     p.add_argument("--seeds", type=int, default=10, help="layout seeds 0 .. N-1")
     p.add_argument("--cap", type=int, default=30_000, help="step limit of an episode")
+    p.add_argument("--family", default="rects", help="layout_family: rects (the paper's), rooms, corridors, ...")
     args = p.parse_args()
     names = args.planners.split(",")
     for name in names:
@@ -38,11 +40,15 @@ def main() -> None:
             p.error(f"--planners: unknown planner {name!r}; choose from {', '.join(PLANNERS)}")
     if args.seeds < 1:
         p.error("--seeds must be >= 1")
+    if args.family not in LAYOUT_FAMILIES:
+        p.error(f"--family: unknown family {args.family!r}; choose from {', '.join(LAYOUT_FAMILIES)}")
     for name in names:
         rows = []
         print(f"{name}: seed  T80  T80/LB  forward  rotations  blocked  overlap  backtracks  done")
         for seed in range(args.seeds):
-            env = PoseObservation(gym.make("SweepField-v0", layout_seed=seed, max_episode_steps=args.cap))
+            env = PoseObservation(
+                gym.make("SweepField-v0", layout_seed=seed, layout_family=args.family, max_episode_steps=args.cap)
+            )
             policy = PLANNERS[name](seed=seed)
             res = run_episode(env, policy, seed=0)
             env.close()

@@ -12,12 +12,14 @@ Here, on SweepField-v0's raster with its three actions:
   footprint would add at least ``min_gain`` of Delta S_max pixels to what the
   robot has swept (it knows its own footprints, and every pixel of a free
   footprint is working field).
-* A lane shift, north first then south as BA*'s direction priority, is one
-  axis step and one diagonal step (10 + 7 = 17 px for the default robot): the
-  widest shift whose lanes leave no unswept scallops between them when the
-  robot advances 10 px per step (two lanes 20 px apart leave a fifth of the
-  field unswept). Where the full shift is blocked, the axis step alone gives
-  a half lane along a wall.
+* A lane shift, north first then south as BA*'s direction priority, is two
+  axis steps, the robot's width (20 px for the default robot), where the
+  sensors have read the lane after the next one free too; else one axis step
+  and one diagonal step (10 + 7 = 17 px). Next to a wall the narrower shift
+  leaves a thinner sliver: a robot-wide lane there leaves one it can only
+  sweep by bumping along the wall cell by cell (3 of 10 corridor layouts
+  never reached 80 % that way). Where no two-step shift fits, the axis step
+  alone gives a half lane along a wall.
 * Backtracking: breadth-first over the cells the robot has visited, the
   nearest position next to them that is useful; the path there is the
   shortest one in moves over visited cells (BA* uses A* over its covered
@@ -39,16 +41,16 @@ class BAStar(Planner):
     Backtracking looks for the nearest fresh point first, and only when none is left in reach for the
     nearest one that adds ``lane_gain``: the scraps along obstacles come last.
 
-    ``lane_shift`` is how it moves to the next lane: ``"diagonal"`` (the default, what every result of
-    result version 3 used) an axis step then a diagonal one, 17 px apart for the default robot; ``"full"``
-    two axis steps, 20 px (the robot's width), where they fit, else the diagonal shift.
+    ``lane_shift`` is how it moves to the next lane: ``"full"`` (the default) two axis steps, 20 px for the
+    default robot (its width), where the lane after the next one is read free, else an axis step then a
+    diagonal one, 17 px; ``"diagonal"`` always the latter (BA* before agent revision 1 of the registry).
     """
 
     name = "ba_star"
     LANE_SHIFTS = ("diagonal", "full")
 
     def __init__(
-        self, *args, lane_gain: float = 0.3, fresh_gain: float = 0.5, lane_shift: str = "diagonal", **kwargs
+        self, *args, lane_gain: float = 0.3, fresh_gain: float = 0.5, lane_shift: str = "full", **kwargs
     ) -> None:
         super().__init__(*args, **kwargs)
         for name, v in (("lane_gain", lane_gain), ("fresh_gain", fresh_gain)):
@@ -119,8 +121,9 @@ class BAStar(Planner):
     def shift(self, lane: int, back: int) -> Actions:
         """Move to the next lane on the first side (north, else south; east, else west) to run ``back`` along it.
 
-        A full shift is an axis step then a diagonal one (``lane_shift="full"``: two axis steps where both fit);
-        where it does not fit, the axis step alone gives a half lane along the obstacle. False if no side is
+        A shift is two axis steps where they fit and the lane after the next is read free (``lane_shift="full"``),
+        else an axis step then a diagonal one; where neither fits, the axis step alone gives a half lane along
+        the obstacle. False if no side is
         useful.
         """
         sides = (2, 6) if lane in (0, 4) else (0, 4)
@@ -132,7 +135,9 @@ class BAStar(Planner):
             if self.status(p1) < 0:
                 continue
             p3 = (p1[0] + m1[0], p1[1] + m1[1])  # two axis steps: the lanes a robot's width apart
-            if self.lane_shift == "full" and self.useful(p3) and self.status(p3) > 0 and self.useful(p2):
+            p4 = (p3[0] + m1[0], p3[1] + m1[1])  # read free: the new lane is not the last before a wall
+            wide = self.lane_shift == "full" and self.status(p4) > 0
+            if wide and self.useful(p3) and self.status(p3) > 0 and self.useful(p2):
                 if not (yield from self.go(v)):
                     continue
                 if (yield from self.go(v)):
