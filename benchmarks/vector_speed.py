@@ -21,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 import sweep_env  # noqa: F401  (registers the ids)
+from sweep_env import kernels
 from sweep_env.speed import cartpole_rate
 
 
@@ -84,6 +85,9 @@ def targets(steps: int, rounds: int) -> None:
         "SweepField-Noisy-v0": ("SweepField-Noisy-v0", {}),
         "SweepField-Egocentric-v0": ("SweepField-Egocentric-v0", {}),
     }
+    if kernels.AVAILABLE:  # the default backend is then the compiled one: the NumPy path beside it
+        cases["SweepField-v0, backend='numpy'"] = ("SweepField-v0", {"backend": "numpy"})
+        cases["SweepField-Egocentric-v0, backend='numpy'"] = ("SweepField-Egocentric-v0", {"backend": "numpy"})
     envs = {
         k: gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
         for k, (env_id, kw) in cases.items()
@@ -93,12 +97,19 @@ def targets(steps: int, rounds: int) -> None:
         for k, e in envs.items():
             best[k] = max(best[k], rate(e, max(steps, n), seed=r))
     cart, plain = best["CartPoleVectorEnv (Gymnasium's NumPy batching)"], best["SweepField-v0"]
-    print(f"targets at N = {n}, env-steps/s (best of {rounds}):")
+    backend = "numba kernels" if kernels.AVAILABLE else "NumPy (numba not installed)"
+    print(f"targets at N = {n}, env-steps/s (best of {rounds}), default backend: {backend}:")
     for k, v in best.items():
         print(f"  {k:48s} {v:10.0f}")
     print(f"  SweepField-v0 / CartPoleVectorEnv:       {plain / cart:5.2f}   (target >= 0.6)")
     print(f"  Noisy / SweepField-v0:                   {best['SweepField-Noisy-v0'] / plain:5.2f}   (target >= 0.7)")
     print(f"  Egocentric:                              {best['SweepField-Egocentric-v0']:7.0f}   (target >= 50000)")
+    if kernels.AVAILABLE:
+        numpy_plain = best["SweepField-v0, backend='numpy'"]
+        print(
+            f"  SweepField-v0 / CartPoleVectorEnv, NumPy: {numpy_plain / cart:5.2f}   "
+            f"(the kernels: {plain / numpy_plain:.2f} x the NumPy path)"
+        )
 
 
 def sb3_rate(venv, env_steps: int, seed: int) -> float:

@@ -29,7 +29,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sweep_env import observations, sensors
+from sweep_env import kernels, observations, sensors
 from sweep_env.config import check_int, config_from
 from sweep_env.dynamics import (
     SWEPT,
@@ -60,6 +60,7 @@ class SweepFieldVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        backend: str = "auto",
         **kwargs: Any,
     ) -> None:
         self.num_envs = n = check_int("num_envs", num_envs, 1, 1_000_000)
@@ -74,6 +75,8 @@ class SweepFieldVectorEnv(VectorEnv):
             raise ValueError(f"render_mode must be 'rgb_array' or None for the vector env, got {render_mode!r}")
         self.render_mode = render_mode
         self.config = cfg = config_from(kwargs)
+        self.backend = backend
+        self._fast = kernels.resolve(backend)  # compiled sweeps and front counts (sweep_env.kernels)
         self.metadata = {**self.metadata, "render_fps": cfg.render_fps, "autoreset_mode": self.autoreset_mode}
         self._derive()
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
@@ -163,11 +166,17 @@ class SweepFieldVectorEnv(VectorEnv):
             self.strip_depth = np.array(body.strip_depth, dtype=np.int64)
         if self.egos is not None:
             self.ego_batch = observations.EgoBatch(n, lay.shape)  # each env's EgoMaps binds to its row at reset
+        self.tables = kernels.Tables(
+            *(self.flat_state, self.base, self.band, self.reach, self.table_base, self.reach_base, nc),
+            *(self.move_flat, self.move_cells, self.move_dx, self.move_dy, self.footprint, self.front, self.front_len),
+        )
+        self.all_envs = np.arange(n, dtype=np.int64)
         self._allocated = True
 
     def __getstate__(self) -> dict[str, Any]:
         """The keywords, generators, layouts and per-env state; the swept map as bits. Views and tables go."""
         keep = ("num_envs", "max_episode_steps", "render_mode", "autoreset_mode", "config", "metadata", "_rngs")
+        keep += ("backend", "_fast")
         keep += ("pinned", "layouts")
         state = {k: self.__dict__[k] for k in keep}
         state.update(_autoreset=self._autoreset.copy(), egos=self.egos, _allocated=self._allocated)
@@ -292,10 +301,13 @@ class SweepFieldVectorEnv(VectorEnv):
         live = ~reset
         h0 = self.heading  # replaced, not changed in place, below
         gain_max = self.gain_max[h0]
-        gain = np.zeros(n, dtype=np.int64)
+        gain = None
         fwd = live & (act == 0)
         if cfg.noisy_motion:
             moved, collided = self._forward_noisy(fwd)
+        elif self._fast and self.egos is None:  # move, sweep and count in one compiled loop
+            moved, gain = kernels.forward(self.tables, fwd, h0, self.cell, self.x, self.y, self.swept)
+            collided = fwd ^ moved
         else:
             dest = self.cell + self.move_flat[h0]
             moved = fwd & ~self._blocked(h0)
@@ -303,9 +315,11 @@ class SweepFieldVectorEnv(VectorEnv):
             np.copyto(self.cell, dest, where=moved)
             np.add(self.x, self.move_dx[h0], out=self.x, where=moved)
             np.add(self.y, self.move_dy[h0], out=self.y, where=moved)
-        idx = np.flatnonzero(moved)
-        if len(idx):
-            gain[idx] = self._sweep(idx, self.cell[idx])
+        if gain is None:
+            gain = np.zeros(n, dtype=np.int64)
+            idx = np.flatnonzero(moved)
+            if len(idx):
+                gain[idx] = self._sweep(idx, self.cell[idx])
         self.heading = self.turn[act, self.heading]  # forward keeps it; envs about to reset are set below
         reward = 2.0 * gain / gain_max - 1.0  # eq. (3)
         if cfg.noisy_motion:
@@ -447,6 +461,10 @@ class SweepFieldVectorEnv(VectorEnv):
 
     def _sweep(self, idx: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """Sweep the footprints of envs ``idx`` at ``cells``; return the cells each newly swept."""
+        if self._fast and self.egos is None:
+            gain = kernels.sweep(self.flat_state, cells + self.base[idx], self.footprint)
+            self.swept[idx] += gain
+            return gain
         where = (cells + self.base[idx])[:, None] + self.footprint
         fresh = self.flat_state[where] == UNSWEPT
         self.flat_state[where] = SWEPT
@@ -465,10 +483,15 @@ class SweepFieldVectorEnv(VectorEnv):
     def _front_swept(self, idx: Any = ALL) -> np.ndarray:
         """S'_t of the envs ``idx``, as Field.front_swept (1 for a blocked move)."""
         h, cell, body = self.heading[idx], self.cell[idx], self.body
+        if self._fast and not body.strip_upto:
+            envs = self.all_envs if isinstance(idx, slice) else np.asarray(idx, dtype=np.int64)
+            sweepable, unswept, blocked = kernels.front_counts(self.tables, envs, self.heading, self.cell)
+            return _front_share(sweepable, unswept, blocked)
         blocked = self._blocked(h, idx)
-        where = self.front[h]
-        where += (self.base[idx] + cell)[:, None]
+        origin = self.base[idx] + cell
         if body.strip_upto:
+            where = self.front[h]
+            where += origin[:, None]
             reach = self.band[self.table_base[idx] + h * self.ncells + cell].astype(np.int64)
             count = self.strip_upto[h, np.minimum(self.strip_depth[h], reach - 1)]
             valid = self.front_cols[None, :] < count[:, None]
@@ -477,15 +500,14 @@ class SweepFieldVectorEnv(VectorEnv):
             sweepable = ((v != 0) & valid).sum(axis=1)
             unswept = ((v == UNSWEPT) & valid).sum(axis=1)
         else:
+            where = self.front[h]
+            where += origin[:, None]
             v = self.flat_state[where]
             # Cells are 0 (not working), 1 (unswept) or 2 (swept): the sum and the odd ones give both counts.
             total = v.sum(axis=1, dtype=np.int64)  # int64: a large front field overflows int16
             unswept = (v & 1).sum(axis=1, dtype=np.int64)
             sweepable = (total + unswept) // 2 - self.front_pad[h]
-        empty = blocked | (sweepable == 0)
-        fs = (sweepable - unswept) / np.where(empty, 1, sweepable)
-        fs[empty] = 1.0
-        return fs
+        return _front_share(sweepable, unswept, blocked)
 
     def _theta(self, envs: Any) -> Any:
         """theta_t of eq. (2) for the envs ``envs`` (Field.theta's rule, env by env unless fixed)."""
@@ -567,6 +589,14 @@ class SweepFieldVectorEnv(VectorEnv):
         """Env i's noise-free sensor steps (front, left, right) at ``cell`` facing ``h``."""
         base = int(self.table_base[i]) + cell
         return [int(self.sensor[base + d * self.ncells]) for d in sensors.directions(h)]
+
+
+def _front_share(sweepable: np.ndarray, unswept: np.ndarray, blocked: np.ndarray) -> np.ndarray:
+    """S'_t from the front field's counts: its swept share, 1 where the move is blocked or nothing is sweepable."""
+    empty = blocked | (sweepable == 0)
+    fs = (sweepable - unswept) / np.where(empty, 1, sweepable)
+    fs[empty] = 1.0
+    return fs
 
 
 class _FieldView:

@@ -28,6 +28,8 @@ TINY = Plan(
     thetas=(0.0, 0.5, 1.0),
     deep_trials=1,
     deep_steps=1500,
+    deep_long_agents=("ppo_vector",),
+    deep_long_factors=(20.0,),
     env_kwargs=TINY_ENV,
     readings=("default", "front_field=footprint"),
     sens_trials=1,
@@ -112,12 +114,13 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     monkeypatch.setattr(jobs, "_job", no_work)
     reproduce(out, TINY, workers=1, ray=None, progress=False)
     timing = json.loads((out / "timing.json").read_text())
-    # paper: 6 LCRS, 6 more variants (LCRS at 100 % is shared), 2 x (2 heuristics + 2 planners); deep: 2;
+    # paper: 6 LCRS, 6 more variants (LCRS at 100 % is shared), 2 x (2 heuristics + 2 planners); deep: ppo on
+    # 1500 steps and ppo_vector on 20 x that;
     # sensitivity: the default reading's runs are experiments 1-3's, the other reading's 3 + 3 + RandomBounce are new;
     # multi: teams of one are experiments 1-3's runs, teams of two new; generalize: 2 learners and 1 planner;
     # adaptive: 2 designs x 2 trials; noise: 3 agents x 3 settings x 1 trial, of which lcrs and random_bounce
     # without noise are experiment 1-3's.
-    assert [t["new_runs"] for t in timing] == [20, 2, 7, 2, 3, 4, 7] + [0] * 7
+    assert [t["new_runs"] for t in timing] == [20, 3, 7, 2, 3, 4, 7] + [0] * 7
 
     text = build_report(out, tmp_path / "docs")
     for fig in (
@@ -137,6 +140,7 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     assert "## Experiment 7: adaptive theta" in text and "| lcrs_theta_local |" in text and "Verdict: " in text
     assert "## Experiment 6: generalization" in text and "| ppo_vector | floorplans |" in text
     assert "## Experiment 8: noise" in text and "| lcrs_robust |" in text and "flip 0.20" in text
+    assert "## Deep RL on more experience than LCRS had" in text and "| ppo_vector | 20 x |" in text
     assert (tmp_path / "docs" / "REPRODUCTION.md").read_text() == text
     assert "have no result yet" not in text
 
@@ -149,6 +153,8 @@ def test_deep_stage_takes_the_budget_of_the_lcrs_run(tmp_path):
         thetas=(1.0,),
         deep_trials=1,
         deep_steps=None,
+        deep_long_agents=("ppo_vector",),
+        deep_long_factors=(2.0,),
         env_kwargs=TINY_ENV,
         readings=(),
     )
@@ -158,9 +164,11 @@ def test_deep_stage_takes_the_budget_of_the_lcrs_run(tmp_path):
     runs = plan_runs(plan)
     lcrs = next(s for _, s in runs["paper"] if s.agent == "lcrs")
     budget = jobs.load_result(tmp_path / "runs", lcrs.key).budget_steps
+    assert [s.budget_factor for _, s in runs["deep"]] == [1.0, 1.0, 2.0]  # dqn, ppo; ppo_vector on twice as many
     for _, s in runs["deep"]:
         assert s.budget_from == lcrs.key
-        assert budget <= jobs.load_result(tmp_path / "runs", s.key).budget_steps < budget + 1024
+        want = round(s.budget_factor * budget)  # to whole rollouts: SB3's 1024 steps, ppo_vector's 16 x 128
+        assert want <= jobs.load_result(tmp_path / "runs", s.key).budget_steps < want + 2048
 
 
 def test_sb3_budget_factor_scales_the_lcrs_budget(tmp_path):

@@ -377,6 +377,61 @@ def experiment3(ctx: Context) -> list[str]:
     return md
 
 
+def deep_budget(ctx: Context) -> list[str]:
+    """Deep learners on more steps than LCRS had (``plan.deep_long_agents``), beside LCRS and SB3's PPO."""
+    plan = ctx.plan
+    runs = [(label, spec) for label, spec in plan_runs(plan)["deep"] if label.startswith("budget ")]
+    if not runs:
+        return []
+    md = [
+        "## Deep RL on more experience than LCRS had",
+        "",
+        f"{', '.join(plan.deep_long_agents)} trains on {' and '.join(f'{f:g}' for f in plan.deep_long_factors)} "
+        f"times the steps of the LCRS run (theta = 100 %) of its trial, {plan.deep_long_trials} trial(s). Mean "
+        "steps to the goal over all its training episodes and over the last 100 of them (from its 16 envs), beside "
+        f"LCRS over episodes {plan.episodes // 2}-{plan.episodes - 1} and SB3's `ppo` (on 1 x) of the same trials.",
+        "",
+        "| agent | budget | env steps | wall time | episodes | mean steps, all | mean steps, last 100 "
+        "| completed, last 100 |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    trials = range(plan.deep_long_trials)
+
+    def row(name: str, budget: str, recs: list[TrialRecord], last: int) -> str:
+        eps = [e for r in recs for e in r.episodes[-last:]] if last else []
+        all_eps = [e for r in recs for e in r.episodes]
+        tail = f"{np.mean([e['steps'] for e in eps]):.0f} | {np.mean([e['terminated'] for e in eps]):.0%}"
+        return (
+            f"| {name} | {budget} | {sum(r.budget_steps for r in recs):,} | {sum(r.seconds for r in recs):.0f} s "
+            f"| {len(all_eps)} | {np.mean([e['steps'] for e in all_eps]):.0f} | {tail} |"
+        )
+
+    lcrs = ctx.records([lcrs_spec(plan, 1.0, t) for t in trials])
+    if lcrs:
+        md.append(row(f"lcrs (its {plan.episodes} episodes)", "1 x (its own)", lcrs, 100))
+    ppo = ctx.records([spec for label, spec in plan_runs(plan)["deep"] if label == "exp3 ppo" and spec.trial in trials])
+    if ppo:
+        md.append(row("ppo (SB3)", "1 x", ppo, 100))
+    found = {}
+    for label, spec in runs:
+        recs = ctx.records([spec])
+        if recs:
+            found[label] = recs
+            md.append(row(spec.agent, f"{label.split()[2][1:]} x", recs, 100))
+    md.append("")
+    long = [(label, r) for label, r in found.items() if label.endswith(f"x{max(plan.deep_long_factors):g}")]
+    if long and lcrs:
+        label, recs = long[0]
+        last = float(np.mean([e["steps"] for r in recs for e in r.episodes[-100:]]))
+        ref = float(np.mean([e["steps"] for r in lcrs for e in r.episodes[100:]]))
+        ctx.findings.append(
+            f"{label.split()[1]} on {max(plan.deep_long_factors):g} x LCRS's step budget: {last:.0f} steps per "
+            f"episode over its last 100 training episodes against LCRS's {ref:.0f} over episodes 100-199 "
+            f"(ratio {last / ref:.2f}, {len(recs)} trial)."
+        )
+    return md
+
+
 def fig6(ctx: Context) -> list[str]:
     path = ctx.run_dir / "runs" / f"{lcrs_spec(ctx.plan, 1.0, 0).key}.final_field_fig6.png"
     if not path.exists():
@@ -901,6 +956,8 @@ def cut_table(ctx: Context) -> list[str]:
             continue
         seen.add(spec.key)
         name = f"lcrs {label.split()[1]}" if label.startswith("exp1") else spec.agent
+        if label.startswith("budget "):
+            name = f"{spec.agent} x{spec.budget_factor:g}"
         acc = cut.setdefault(name, [0, 0, 0])
         acc[0] += len(rec.episodes)
         acc[1] += sum(not e["terminated"] for e in rec.episodes)
@@ -1010,7 +1067,8 @@ def build_report(run_dir: Path, dest: Path) -> str:
     load = functools.cache(partial(load_result, run_dir / "runs"))  # sections share runs: read each file once
     ctx = Context(plan, run_dir, figs, load, timing=timing)
     md = header(ctx, timing)
-    sections = (experiment1, experiment2, experiment3, fig6, experiment4, experiment5, experiment6, experiment7)
+    sections = (experiment1, experiment2, experiment3, deep_budget, fig6, experiment4, experiment5, experiment6)
+    sections += (experiment7,)
     sections += (experiment8, cut_table)
     for section in (*sections, discussion):
         md += section(ctx)

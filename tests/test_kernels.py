@@ -1,0 +1,86 @@
+"""The vector env's compiled kernels (sweep_env.kernels, the ``fast`` extra) against its NumPy path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sweep_env import kernels
+from sweep_env.vector import SweepFieldVectorEnv
+
+needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba (the fast extra) is not installed")
+
+
+def _trajectory(backend: str, steps: int = 300, **kwargs):
+    envs = SweepFieldVectorEnv(6, backend=backend, **kwargs)
+    out = [envs.reset(seed=3)]
+    acts = np.random.default_rng(5).integers(0, 3, size=(steps, 6))
+    for a in acts:
+        out.append(envs.step(a))
+    return out
+
+
+def _same(a, b) -> None:
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            _same(a[k], b[k])
+    elif isinstance(a, tuple | list):
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            _same(x, y)
+    else:
+        a, b = np.asarray(a), np.asarray(b)
+        assert a.dtype == b.dtype and a.shape == b.shape
+        assert np.array_equal(a, b), (a, b)
+
+
+CASES = {
+    "discrete, new layouts, autoresets": {"max_episode_steps": 120},
+    "features, pinned": {"obs_mode": "features", "layout_seed": 4},
+    "egocentric": {"obs_mode": "egocentric", "max_episode_steps": 150},
+    "noise in every mode": {"motion_noise": 1.0, "sensor_noise": 3.0, "swept_flip_prob": 0.2},
+    "rooms, same-step autoreset": {"layout_family": "rooms", "max_episode_steps": 100, "autoreset_mode": "SameStep"},
+    "a large field": {"field_size": 800, "max_episode_steps": 200},
+    "ray sensors, footprint front field": {"sensor_model": "ray", "front_field": "footprint"},
+    "strip front field (the NumPy path)": {"front_field": "strip"},
+}
+
+
+@needs_numba
+@pytest.mark.parametrize("case", CASES)
+def test_kernels_give_the_numpy_paths_trajectories_bit_for_bit(case):
+    kw = CASES[case]
+    _same(_trajectory("numba", **kw), _trajectory("numpy", **kw))
+
+
+def test_backend_is_checked():
+    with pytest.raises(ValueError, match="backend must be one of 'auto', 'numpy', 'numba', got 'c'"):
+        SweepFieldVectorEnv(2, backend="c")
+    assert SweepFieldVectorEnv(2, backend="numpy")._fast is False
+    assert SweepFieldVectorEnv(2)._fast is kernels.AVAILABLE
+
+
+@needs_numba
+def test_kernels_count_by_hand():
+    state = np.array([0, 1, 2, 1, 2, 2, 1, 0], dtype=np.int8)
+    gain = kernels.sweep(state, np.array([0, 4], dtype=np.int64), np.array([1, 2, 3], dtype=np.int64))
+    assert gain.tolist() == [2, 1] and state.tolist() == [0, 2, 2, 2, 2, 2, 2, 2]
+    # One env on a strip of 8 cells; its front field, facing east (heading 0), is the 4 cells from its own.
+    state = np.array([0, 1, 2, 1, 2, 2, 1, 0], dtype=np.int8)
+    zero, ones = np.zeros(1, dtype=np.int64), np.ones(8, dtype=np.int64)
+    front = np.zeros((8, 4), dtype=np.int64)
+    front[0] = [0, 1, 2, 3]
+    band = np.full(64, 5, dtype=np.int16)
+    band[3] = 1  # facing east from cell 3 the body touches an obstacle within one step
+    t = kernels.Tables(
+        *(state, zero, band, np.ones(8, dtype=bool), zero, zero, 8, ones, ones, ones * 10.0, ones * 0.0),
+        *(np.array([0, 1], dtype=np.int64), front, np.array([4, 0, 0, 0, 0, 0, 0, 0])),
+    )
+    heading = np.zeros(1, dtype=np.int64)
+    counts = [kernels.front_counts(t, zero, heading, np.array([c])) for c in (0, 3)]
+    assert [(int(a[0]), int(b[0]), bool(k[0])) for a, b, k in counts] == [(3, 2, False), (4, 2, True)]
+    cell, x, y, swept = np.array([1]), np.array([0.5]), np.array([0.5]), np.zeros(1, dtype=np.int64)
+    moved, gain = kernels.forward(t, np.ones(1, dtype=bool), heading, cell, x, y, swept)
+    assert moved.tolist() == [True] and gain.tolist() == [1] and (cell[0], x[0], swept[0]) == (2, 10.5, 1)
+    assert state.tolist() == [0, 1, 2, 2, 2, 2, 1, 0]  # the footprint at cell 2 is cells 2 and 3
