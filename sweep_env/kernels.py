@@ -1,9 +1,10 @@
 """Compiled kernels for the vector env's noise-free hot loops (numba, the ``fast`` extra).
 
 Two loops take most of a noise-free vector step, and NumPy pays for each with index arrays it builds and
-throws away: sweeping the footprints of the robots that moved, and counting the swept and sweepable cells of
-every front field (S'_t of eq. 2). These kernels walk the same cells in the same flat state the NumPy path
-reads and return the same integers; the floating-point work stays in NumPy, so either path gives the same
+throws away: the forward moves (the blocked test, the move, sweeping the footprint) and the counts of swept
+and sweepable cells in every front field (S'_t of eq. 2). These kernels walk the same cells of the same flat
+arrays as the NumPy path and return the same integers; the floating-point work stays in NumPy (only the
+position's one addition per move is done here, the same IEEE addition), so either path gives the same
 trajectories bit for bit (``tests/test_kernels.py``).
 
 Which path a vector env takes is its ``backend`` keyword (:func:`resolve`): ``"auto"`` (the default) takes the

@@ -124,7 +124,7 @@ def test_full_width_lane_shifts_need_fewer_steps_on_the_papers_field():
         assert res.terminated
         steps[shift] = res.steps
     assert steps["full"] < 0.95 * steps["diagonal"], steps
-    assert BAStar().lane_shift == "full"
+    assert BAStar().lane_shift == "diagonal"
     with pytest.raises(ValueError, match="lane_shift must be one of 'diagonal', 'full', got 'wide'"):
         BAStar(lane_shift="wide")
 
@@ -136,7 +136,7 @@ def test_full_width_lanes_keep_clear_of_walls_in_corridors(layout_seed):
     env = PoseObservation(
         gym.make("SweepField-v0", layout_seed=layout_seed, layout_family="corridors", max_episode_steps=8000)
     )
-    policy = BAStar.for_config(env.unwrapped.config, seed=0)
+    policy = BAStar.for_config(env.unwrapped.config, seed=0, lane_shift="full")
     res = run_episode(env, policy, seed=0)
     assert res.terminated and res.steps < 6 * res.lower_bound_steps, (res.steps, res.lower_bound_steps)
     assert policy.backtracks < 100

@@ -61,11 +61,9 @@ class RunSpec:
             del fields["budget_factor"]
         if fields["generalize"] is None:  # nor do those from before Experiment 6
             del fields["generalize"]
-        agent = entry(self.agent)
-        if agent.env:  # the env keywords an agent brings decide its results too (the adaptive-theta LCRS)
-            fields["agent_env"] = agent.env
-        if agent.revision:  # a change to one agent makes new keys for its runs only
-            fields["agent_revision"] = agent.revision
+        agent_env = entry(self.agent).env
+        if agent_env:  # the env keywords an agent brings decide its results too (the adaptive-theta LCRS)
+            fields["agent_env"] = agent_env
         return json.loads(json.dumps({**fields, "version": RESULT_VERSION}, sort_keys=True))
 
     @property

@@ -33,9 +33,6 @@ class AgentEntry:
     """LCRS with several robots: one set of macros and values for the team (one robot: plain LCRS)."""
     env: dict[str, Any] = field(default_factory=dict)
     """SweepField-v0 keywords the agent brings (the adaptive-theta LCRS: its ``theta_mode``)."""
-    revision: int = 0
-    """Bumped when a change alters what this agent's runs produce: its runs get new keys (and are run again),
-    every other agent's stay valid. 1 for ``ba_star``: robot-wide lanes (``lane_shift="full"``)."""
 
     @property
     def learns_on_budget(self) -> bool:
@@ -74,9 +71,7 @@ REGISTRY: dict[str, AgentEntry] = {
         AgentEntry("heuristic", "fixed", lambda seed: Heuristic(), "paper's rule: obstacle in front -> left"),
         AgentEntry("random_bounce", "fixed", lambda seed: RandomBounce(seed=seed), "forward, random turn at obstacles"),
         AgentEntry("random", "fixed", lambda seed: RandomPolicy(seed=seed), "uniform random actions"),
-        AgentEntry(
-            "ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)", revision=1
-        ),
+        AgentEntry("ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)"),
         AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)"),
         AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),
         AgentEntry("ppo", "sb3", "ppo", "Stable-Baselines3 PPO"),

@@ -12,14 +12,15 @@ Here, on SweepField-v0's raster with its three actions:
   footprint would add at least ``min_gain`` of Delta S_max pixels to what the
   robot has swept (it knows its own footprints, and every pixel of a free
   footprint is working field).
-* A lane shift, north first then south as BA*'s direction priority, is two
-  axis steps, the robot's width (20 px for the default robot), where the
-  sensors have read the lane after the next one free too; else one axis step
-  and one diagonal step (10 + 7 = 17 px). Next to a wall the narrower shift
-  leaves a thinner sliver: a robot-wide lane there leaves one it can only
-  sweep by bumping along the wall cell by cell (3 of 10 corridor layouts
-  never reached 80 % that way). Where no two-step shift fits, the axis step
-  alone gives a half lane along a wall.
+* A lane shift, north first then south as BA*'s direction priority, is one
+  axis step and one diagonal step (10 + 7 = 17 px for the default robot):
+  the widest shift whose lanes leave no unswept scallops between them when
+  the robot advances 10 px per step. ``lane_shift="full"`` makes it two axis
+  steps, the robot's width (20 px), where the sensors have read the lane
+  after the next one free too: fewer lanes, scallops left between them. Next
+  to a wall a robot-wide lane leaves a sliver that only a bump per cell
+  sweeps, so the narrower shift is kept there. Where no two-step shift fits,
+  the axis step alone gives a half lane along a wall.
 * Backtracking: breadth-first over the cells the robot has visited, the
   nearest position next to them that is useful; the path there is the
   shortest one in moves over visited cells (BA* uses A* over its covered
@@ -41,16 +42,18 @@ class BAStar(Planner):
     Backtracking looks for the nearest fresh point first, and only when none is left in reach for the
     nearest one that adds ``lane_gain``: the scraps along obstacles come last.
 
-    ``lane_shift`` is how it moves to the next lane: ``"full"`` (the default) two axis steps, 20 px for the
-    default robot (its width), where the lane after the next one is read free, else an axis step then a
-    diagonal one, 17 px; ``"diagonal"`` always the latter (BA* before agent revision 1 of the registry).
+    ``lane_shift`` is how it moves to the next lane: ``"diagonal"`` (the default) an axis step then a diagonal
+    one, 17 px apart for the default robot; ``"full"`` two axis steps, 20 px (the robot's width), where the lane
+    after the next one is read free, else the diagonal shift. ``"full"`` needs fewer steps on the paper's
+    field and most families, but on 2 of 20 held-out floor plans it runs out of reachable targets before
+    80 % (docs/baselines.md), so it is not the default.
     """
 
     name = "ba_star"
     LANE_SHIFTS = ("diagonal", "full")
 
     def __init__(
-        self, *args, lane_gain: float = 0.3, fresh_gain: float = 0.5, lane_shift: str = "full", **kwargs
+        self, *args, lane_gain: float = 0.3, fresh_gain: float = 0.5, lane_shift: str = "diagonal", **kwargs
     ) -> None:
         super().__init__(*args, **kwargs)
         for name, v in (("lane_gain", lane_gain), ("fresh_gain", fresh_gain)):
