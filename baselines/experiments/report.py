@@ -387,7 +387,8 @@ def deep_budget(ctx: Context) -> list[str]:
         "## Deep RL on more experience than LCRS had",
         "",
         f"{', '.join(plan.deep_long_agents)} trains on {' and '.join(f'{f:g}' for f in plan.deep_long_factors)} "
-        f"times the steps of the LCRS run (theta = 100 %) of its trial, {plan.deep_long_trials} trial(s). Mean "
+        f"times the steps of the LCRS run (theta = 100 %) of its trial, {plan.deep_long_trials} "
+        f"trial{'s' if plan.deep_long_trials != 1 else ''}. Mean "
         "steps to the goal over all its training episodes and over the last 100 of them (from its 16 envs), beside "
         f"LCRS over episodes {plan.episodes // 2}-{plan.episodes - 1} and SB3's `ppo` (on 1 x) of the same trials.",
         "",
@@ -423,10 +424,10 @@ def deep_budget(ctx: Context) -> list[str]:
     if long and lcrs:
         label, recs = long[0]
         last = float(np.mean([e["steps"] for r in recs for e in r.episodes[-100:]]))
-        ref = float(np.mean([e["steps"] for r in lcrs for e in r.episodes[100:]]))
+        ref = float(np.mean([e["steps"] for r in lcrs for e in r.episodes[-100:]]))
         ctx.findings.append(
             f"{label.split()[1]} on {max(plan.deep_long_factors):g} x LCRS's step budget: {last:.0f} steps per "
-            f"episode over its last 100 training episodes against LCRS's {ref:.0f} over episodes 100-199 "
+            f"episode over its last 100 training episodes against LCRS's {ref:.0f} over its last 100 "
             f"(ratio {last / ref:.2f}, {len(recs)} trial)."
         )
     return md
