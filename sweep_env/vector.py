@@ -176,7 +176,7 @@ class SweepFieldVectorEnv(VectorEnv):
     def __getstate__(self) -> dict[str, Any]:
         """The keywords, generators, layouts and per-env state; the swept map as bits. Views and tables go."""
         keep = ("num_envs", "max_episode_steps", "render_mode", "autoreset_mode", "config", "metadata", "_rngs")
-        keep += ("backend", "_fast")
+        keep += ("backend",)  # the kernels are chosen again where the copy is loaded (numba may be missing)
         keep += ("pinned", "layouts")
         state = {k: self.__dict__[k] for k in keep}
         state.update(_autoreset=self._autoreset.copy(), egos=self.egos, _allocated=self._allocated)
@@ -189,6 +189,7 @@ class SweepFieldVectorEnv(VectorEnv):
         dynamic, bits = state.pop("dynamic", None), state.pop("swept_bits", None)
         allocated = state.pop("_allocated")
         self.__dict__.update(state)
+        self._fast = kernels.resolve(self.backend)
         self._derive()
         self._allocated = False
         if allocated:
@@ -484,7 +485,7 @@ class SweepFieldVectorEnv(VectorEnv):
         """S'_t of the envs ``idx``, as Field.front_swept (1 for a blocked move)."""
         h, cell, body = self.heading[idx], self.cell[idx], self.body
         if self._fast and not body.strip_upto:
-            envs = self.all_envs if isinstance(idx, slice) else np.asarray(idx, dtype=np.int64)
+            envs = self.all_envs[idx]  # the env indices, whatever form idx takes
             sweepable, unswept, blocked = kernels.front_counts(self.tables, envs, self.heading, self.cell)
             return _front_share(sweepable, unswept, blocked)
         blocked = self._blocked(h, idx)

@@ -54,6 +54,35 @@ def test_kernels_give_the_numpy_paths_trajectories_bit_for_bit(case):
     _same(_trajectory("numba", **kw), _trajectory("numpy", **kw))
 
 
+@needs_numba
+def test_kernels_on_a_subset_of_envs_in_any_order():
+    # The observations of a few envs (an autoreset of some): the kernels index them as the NumPy path does.
+    fast, slow = (SweepFieldVectorEnv(6, backend=b, layout_seed=2) for b in ("numba", "numpy"))
+    acts = np.random.default_rng(1).integers(0, 3, size=(200, 6))
+    for envs in (fast, slow):
+        envs.reset(seed=0)
+        for a in acts:
+            envs.step(a)
+    ids = np.array([4, 1, 5])
+    _same(fast._front_swept(ids), slow._front_swept(ids))
+    assert not np.array_equal(fast._front_swept(ids), fast._front_swept(np.array([1, 4, 5])))
+    _same(
+        fast._observe(np.zeros(3, np.int64), fast.gain_max[fast.heading[ids]], None, ids),
+        slow._observe(np.zeros(3, np.int64), slow.gain_max[slow.heading[ids]], None, ids),
+    )
+
+
+def test_a_copy_chooses_its_backend_where_it_is_loaded(monkeypatch):
+    import pickle
+
+    envs = SweepFieldVectorEnv(2)
+    envs.reset(seed=0)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)  # loaded where numba is missing
+    copy = pickle.loads(pickle.dumps(envs))
+    assert copy._fast is False and copy.backend == "auto"
+    copy.step(np.zeros(2, dtype=np.int64))
+
+
 def test_backend_is_checked():
     with pytest.raises(ValueError, match="backend must be one of 'auto', 'numpy', 'numba', got 'c'"):
         SweepFieldVectorEnv(2, backend="c")

@@ -15,7 +15,7 @@ import pytest
 from baselines.experiments import jobs
 from baselines.experiments.compare import compare_specs
 from baselines.experiments.jobs import Executor, RunSpec, execute
-from baselines.experiments.plan import FIG5_MARKS, Plan, fig5_ratio, plan_runs, spearman, steps_to_marks
+from baselines.experiments.plan import FIG5_MARKS, QUICK, Plan, fig5_ratio, plan_runs, spearman, steps_to_marks
 from baselines.experiments.protocol import TrialRecord, window_mean
 from baselines.experiments.report import build_report
 from baselines.experiments.reproduce import reproduce
@@ -82,6 +82,17 @@ def test_steps_to_each_sweeping_rate_on_a_hand_made_trace():
     assert all(r == pytest.approx(1.0) for r in ratio.values())
 
 
+def test_plan_checks_the_deep_budget_fields_and_old_quick_folders_keep_their_plan(tmp_path):
+    with pytest.raises(ValueError, match=r"deep_long_factors must be numbers in \(0, 1000\], got 0"):
+        Plan(deep_long_factors=(0,))
+    with pytest.raises(ValueError, match="deep_long_agents: 'lcrs' is not a deep learner"):
+        Plan(deep_long_agents=("lcrs",))
+    # A quick folder started before the deep_long fields existed gets the quick plan's (none), not the full one's.
+    old = {k: v for k, v in QUICK.to_dict().items() if not k.startswith("deep_long")}
+    (tmp_path / "plan.json").write_text(json.dumps(old))
+    assert Plan.load(tmp_path / "plan.json") == QUICK and QUICK.deep_long_agents == ()
+
+
 def test_spearman():
     assert spearman([0, 1, 2, 3], [10, 8, 5, 1]) == pytest.approx(-1.0)
     assert spearman([0, 1, 2, 3], [1, 2, 2, 3]) == pytest.approx(0.9486833)
@@ -114,8 +125,8 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     monkeypatch.setattr(jobs, "_job", no_work)
     reproduce(out, TINY, workers=1, ray=None, progress=False)
     timing = json.loads((out / "timing.json").read_text())
-    # paper: 6 LCRS, 6 more variants (LCRS at 100 % is shared), 2 x (2 heuristics + 2 planners); deep: ppo on
-    # 1500 steps and ppo_vector on 20 x that;
+    # paper: 6 LCRS, 6 more variants (LCRS at 100 % is shared), 2 x (2 heuristics + 2 planners); deep: dqn and
+    # ppo on 1500 steps, ppo_vector on 20 x that;
     # sensitivity: the default reading's runs are experiments 1-3's, the other reading's 3 + 3 + RandomBounce are new;
     # multi: teams of one are experiments 1-3's runs, teams of two new; generalize: 2 learners and 1 planner;
     # adaptive: 2 designs x 2 trials; noise: 3 agents x 3 settings x 1 trial, of which lcrs and random_bounce

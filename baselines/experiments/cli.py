@@ -84,7 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         choices=(*STAGES, "all"),
         default="all",
         help="paper: LCRS, variants, heuristics, planners (experiments 1-3); deep: DQN and PPO, and the egocentric "
-        "PPO on 1 x and 10 x LCRS's budget; "
+        "PPO on multiples of LCRS's budget; "
         "sensitivity: the open choices (experiment 4); multi: several robots (experiment 5); generalize: train on "
         "the train split, test on held-out layouts of every family (experiment 6); adaptive: adaptive "
         "theta (experiment 7); noise: the agents under noise, and the noise-robust LCRS (experiment 8); all: every "

@@ -148,6 +148,14 @@ class Plan:
     """Evaluation layouts per split and family (of the 100 test seeds): 20 keep the stage within its hour."""
     gen_max_steps: int = 20_000
 
+    def __post_init__(self) -> None:
+        for a in self.deep_long_agents:
+            if not entry(a).learns_on_budget:
+                raise ValueError(f"deep_long_agents: {a!r} is not a deep learner (a 'sb3' or 'vector' agent)")
+        for f in self.deep_long_factors:
+            if isinstance(f, bool) or not isinstance(f, int | float) or not 0 < f <= 1000:  # also false for nan
+                raise ValueError(f"deep_long_factors must be numbers in (0, 1000], got {f!r}")
+
     @property
     def window(self) -> tuple[int, int]:
         """The episodes Fig. 4, Fig. 5 and Table IV average over: the second half (100-199)."""
@@ -174,7 +182,9 @@ class Plan:
             )
             if not ok or isinstance(v, bool):
                 raise ValueError(f"{path} is not a valid reproduction plan ({k}={v!r}): {remedy}")
-        return cls.from_dict(data)
+        # Fields added since the folder was started take the defaults of the plan it was started with.
+        base = {"quick": QUICK}.get(data.get("name"), defaults).to_dict()
+        return cls.from_dict({**base, **data})
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Plan:

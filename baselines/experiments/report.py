@@ -383,53 +383,55 @@ def deep_budget(ctx: Context) -> list[str]:
     runs = [(label, spec) for label, spec in plan_runs(plan)["deep"] if label.startswith("budget ")]
     if not runs:
         return []
+    n = plan.deep_long_trials
+    basis = f"{plan.deep_steps} steps" if plan.deep_steps else "the steps of the LCRS run (theta = 100 %) of its trial"
     md = [
         "## Deep RL on more experience than LCRS had",
         "",
         f"{', '.join(plan.deep_long_agents)} trains on {' and '.join(f'{f:g}' for f in plan.deep_long_factors)} "
-        f"times the steps of the LCRS run (theta = 100 %) of its trial, {plan.deep_long_trials} "
-        f"trial{'s' if plan.deep_long_trials != 1 else ''}. Mean "
-        "steps to the goal over all its training episodes and over the last 100 of them (from its 16 envs), beside "
-        f"LCRS over episodes {plan.episodes // 2}-{plan.episodes - 1} and SB3's `ppo` (on 1 x) of the same trials.",
+        f"times {basis}, {n} trial{'s' if n != 1 else ''} (rows: sums and means over them). Mean steps to the "
+        "goal over all its training episodes and over the last 100 of them (from its 16 envs), beside LCRS's "
+        "episodes and SB3's `ppo` (on 1 x) of the same trials.",
         "",
         "| agent | budget | env steps | wall time | episodes | mean steps, all | mean steps, last 100 "
         "| completed, last 100 |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
-    trials = range(plan.deep_long_trials)
 
-    def row(name: str, budget: str, recs: list[TrialRecord], last: int) -> str:
-        eps = [e for r in recs for e in r.episodes[-last:]] if last else []
-        all_eps = [e for r in recs for e in r.episodes]
-        tail = f"{np.mean([e['steps'] for e in eps]):.0f} | {np.mean([e['terminated'] for e in eps]):.0%}"
+    def last100(recs: list[TrialRecord]) -> list[dict[str, Any]]:
+        return [e for r in recs for e in r.episodes[-100:]]
+
+    def row(name: str, budget: str, recs: list[TrialRecord]) -> str:
+        eps, all_eps = last100(recs), [e for r in recs for e in r.episodes]
         return (
             f"| {name} | {budget} | {sum(r.budget_steps for r in recs):,} | {sum(r.seconds for r in recs):.0f} s "
-            f"| {len(all_eps)} | {np.mean([e['steps'] for e in all_eps]):.0f} | {tail} |"
+            f"| {len(all_eps)} | {np.mean([e['steps'] for e in all_eps]):.0f} "
+            f"| {np.mean([e['steps'] for e in eps]):.0f} | {np.mean([e['terminated'] for e in eps]):.0%} |"
         )
 
-    lcrs = ctx.records([lcrs_spec(plan, 1.0, t) for t in trials])
+    lcrs = ctx.records([lcrs_spec(plan, 1.0, t) for t in range(n)])
     if lcrs:
-        md.append(row(f"lcrs (its {plan.episodes} episodes)", "1 x (its own)", lcrs, 100))
-    ppo = ctx.records([spec for label, spec in plan_runs(plan)["deep"] if label == "exp3 ppo" and spec.trial in trials])
+        md.append(row("lcrs", "1 x (its own)", lcrs))
+    ppo = ctx.records([spec for label, spec in plan_runs(plan)["deep"] if label == "exp3 ppo" and spec.trial < n])
     if ppo:
-        md.append(row("ppo (SB3)", "1 x", ppo, 100))
-    found = {}
-    for label, spec in runs:
-        recs = ctx.records([spec])
+        md.append(row("ppo (SB3)", "1 x", ppo))
+    found: dict[str, list[TrialRecord]] = {}
+    for label, spec in runs:  # one label per agent and factor, one spec per trial
+        found.setdefault(label, []).extend(ctx.records([spec]))
+    for label, recs in found.items():
         if recs:
-            found[label] = recs
-            md.append(row(spec.agent, f"{label.split()[2][1:]} x", recs, 100))
+            md.append(row(label.split()[1], f"{label.split()[2][1:]} x", recs))
     md.append("")
-    long = [(label, r) for label, r in found.items() if label.endswith(f"x{max(plan.deep_long_factors):g}")]
-    if long and lcrs:
-        label, recs = long[0]
-        last = float(np.mean([e["steps"] for r in recs for e in r.episodes[-100:]]))
-        ref = float(np.mean([e["steps"] for r in lcrs for e in r.episodes[-100:]]))
-        ctx.findings.append(
-            f"{label.split()[1]} on {max(plan.deep_long_factors):g} x LCRS's step budget: {last:.0f} steps per "
-            f"episode over its last 100 training episodes against LCRS's {ref:.0f} over its last 100 "
-            f"(ratio {last / ref:.2f}, {len(recs)} trial)."
-        )
+    top = f"x{max(plan.deep_long_factors):g}"
+    ref = float(np.mean([e["steps"] for e in last100(lcrs)])) if lcrs else float("nan")
+    for label, recs in found.items():
+        if recs and lcrs and label.endswith(top):
+            last = float(np.mean([e["steps"] for e in last100(recs)]))
+            ctx.findings.append(
+                f"{label.split()[1]} on {top[1:]} x LCRS's step budget: {last:.0f} steps per episode over its last "
+                f"100 training episodes against LCRS's {ref:.0f} over its last 100 (ratio {last / ref:.2f}, "
+                f"{len(recs)} trial{'s' if len(recs) != 1 else ''})."
+            )
     return md
 
 

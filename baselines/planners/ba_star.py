@@ -16,8 +16,9 @@ Here, on SweepField-v0's raster with its three actions:
   axis step and one diagonal step (10 + 7 = 17 px for the default robot):
   the widest shift whose lanes leave no unswept scallops between them when
   the robot advances 10 px per step. ``lane_shift="full"`` makes it two axis
-  steps, the robot's width (20 px), where the sensors have read the lane
-  after the next one free too: fewer lanes, scallops left between them. Next
+  steps, the robot's width (20 px), where the sensors have read free the
+  cell one axis step beyond the new lane too (the new lane is not the last
+  before a wall): fewer lanes, scallops left between them. Next
   to a wall a robot-wide lane leaves a sliver that only a bump per cell
   sweeps, so the narrower shift is kept there. Where no two-step shift fits,
   the axis step alone gives a half lane along a wall.
@@ -43,10 +44,10 @@ class BAStar(Planner):
     nearest one that adds ``lane_gain``: the scraps along obstacles come last.
 
     ``lane_shift`` is how it moves to the next lane: ``"diagonal"`` (the default) an axis step then a diagonal
-    one, 17 px apart for the default robot; ``"full"`` two axis steps, 20 px (the robot's width), where the lane
-    after the next one is read free, else the diagonal shift. ``"full"`` needs fewer steps on the paper's
-    field and most families, but on 2 of 20 held-out floor plans it runs out of reachable targets before
-    80 % (docs/baselines.md), so it is not the default.
+    one, 17 px apart for the default robot; ``"full"`` two axis steps, 20 px (the robot's width), where the
+    cell one axis step beyond the new lane is read free too, else the diagonal shift. ``"full"`` needs fewer
+    steps on the paper's field and most families, but on 2 of 20 held-out floor plans it ran out of reachable
+    targets before 80 % (docs/baselines.md), so it is not the default.
     """
 
     name = "ba_star"
@@ -124,7 +125,7 @@ class BAStar(Planner):
     def shift(self, lane: int, back: int) -> Actions:
         """Move to the next lane on the first side (north, else south; east, else west) to run ``back`` along it.
 
-        A shift is two axis steps where they fit and the lane after the next is read free (``lane_shift="full"``),
+        A shift is two axis steps where they fit and the cell one step beyond is read free (``lane_shift="full"``),
         else an axis step then a diagonal one; where neither fits, the axis step alone gives a half lane along
         the obstacle. False if no side is
         useful.
