@@ -306,7 +306,7 @@ class SweepFieldVectorEnv(VectorEnv):
         fwd = live & (act == 0)
         if cfg.noisy_motion:
             moved, collided = self._forward_noisy(fwd)
-        elif self._fast and self.egos is None:  # move, sweep and count in one compiled loop
+        elif self._compiled_sweeps:  # move, sweep and count in one compiled loop
             moved, gain = kernels.forward(self.tables, fwd, h0, self.cell, self.x, self.y, self.swept)
             collided = fwd ^ moved
         else:
@@ -460,21 +460,26 @@ class SweepFieldVectorEnv(VectorEnv):
                 moved[i], collided[i] = True, False
         return moved, collided
 
+    @property
+    def _compiled_sweeps(self) -> bool:
+        """Whether the kernels sweep: they do not tell the egocentric maps which cells they swept."""
+        return self._fast and self.egos is None
+
     def _sweep(self, idx: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """Sweep the footprints of envs ``idx`` at ``cells``; return the cells each newly swept."""
-        if self._fast and self.egos is None:
-            gain = kernels.sweep(self.flat_state, cells + self.base[idx], self.footprint)
-            self.swept[idx] += gain
-            return gain
-        where = (cells + self.base[idx])[:, None] + self.footprint
-        fresh = self.flat_state[where] == UNSWEPT
-        self.flat_state[where] = SWEPT
-        gain = fresh.sum(axis=1, dtype=np.int64)  # int64: a large footprint overflows int16
+        origins = cells + self.base[idx]
+        if self._compiled_sweeps:
+            gain = kernels.sweep(self.flat_state, origins, self.footprint)
+        else:
+            where = origins[:, None] + self.footprint
+            fresh = self.flat_state[where] == UNSWEPT
+            self.flat_state[where] = SWEPT
+            gain = fresh.sum(axis=1, dtype=np.int64)  # int64: a large footprint overflows int16
+            if self.egos is not None:
+                for k, i in enumerate(idx):
+                    if gain[k]:
+                        self.egos[i].swept(where[k][fresh[k]] - self.base[i])
         self.swept[idx] += gain
-        if self.egos is not None:
-            for k, i in enumerate(idx):
-                if gain[k]:
-                    self.egos[i].swept(where[k][fresh[k]] - self.base[i])
         return gain
 
     def _sensor_steps(self, idx: Any = ALL) -> np.ndarray:
@@ -489,10 +494,9 @@ class SweepFieldVectorEnv(VectorEnv):
             sweepable, unswept, blocked = kernels.front_counts(self.tables, envs, self.heading, self.cell)
             return _front_share(sweepable, unswept, blocked)
         blocked = self._blocked(h, idx)
-        origin = self.base[idx] + cell
+        where = self.front[h]
+        where += (self.base[idx] + cell)[:, None]
         if body.strip_upto:
-            where = self.front[h]
-            where += origin[:, None]
             reach = self.band[self.table_base[idx] + h * self.ncells + cell].astype(np.int64)
             count = self.strip_upto[h, np.minimum(self.strip_depth[h], reach - 1)]
             valid = self.front_cols[None, :] < count[:, None]
@@ -501,8 +505,6 @@ class SweepFieldVectorEnv(VectorEnv):
             sweepable = ((v != 0) & valid).sum(axis=1)
             unswept = ((v == UNSWEPT) & valid).sum(axis=1)
         else:
-            where = self.front[h]
-            where += origin[:, None]
             v = self.flat_state[where]
             # Cells are 0 (not working), 1 (unswept) or 2 (swept): the sum and the odd ones give both counts.
             total = v.sum(axis=1, dtype=np.int64)  # int64: a large front field overflows int16

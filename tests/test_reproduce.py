@@ -83,7 +83,7 @@ def test_steps_to_each_sweeping_rate_on_a_hand_made_trace():
 
 
 def test_plan_checks_the_deep_budget_fields_and_old_quick_folders_keep_their_plan(tmp_path):
-    with pytest.raises(ValueError, match=r"deep_long_factors must be numbers in \(0, 1000\], got 0"):
+    with pytest.raises(ValueError, match=r"deep_long_factors must be in \(0, 1000\], got 0"):
         Plan(deep_long_factors=(0,))
     with pytest.raises(ValueError, match="deep_long_agents: 'lcrs' is not a deep learner"):
         Plan(deep_long_agents=("lcrs",))

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from baselines.experiments.compare import compare_specs, write_outputs
-from baselines.experiments.jobs import Executor, RunSpec, execute
+from baselines.experiments.jobs import Executor, RunSpec, check_budget_factor, execute
 from baselines.experiments.plan import FULL, QUICK, STAGES
 from baselines.experiments.registry import REGISTRY, entry
 from baselines.experiments.report import build_report
@@ -192,8 +192,10 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
             raise SystemExit(f"error: --{name} must be >= 1")
     if args.eval_episodes < 0 or (args.sb3_steps is not None and args.sb3_steps < 1):
         raise SystemExit("error: --eval-episodes must be >= 0 and --sb3-steps >= 1")
-    if not 0 < args.sb3_budget_factor <= 1000:  # also false for nan
-        raise SystemExit(f"error: --sb3-budget-factor must be in (0, 1000], got {args.sb3_budget_factor}")
+    try:
+        check_budget_factor("--sb3-budget-factor", args.sb3_budget_factor)
+    except ValueError as err:
+        raise SystemExit(f"error: {err}") from None
     if args.sb3_budget_factor != 1 and args.sb3_steps is not None:
         raise SystemExit("error: give --sb3-steps or --sb3-budget-factor, not both")
     agents = [a.strip() for a in args.agents.split(",") if a.strip()]

@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from baselines.experiments.jobs import RunSpec
+from baselines.experiments.jobs import RunSpec, check_budget_factor
 from baselines.experiments.metrics import AgentSummary, mean_coverage_curve, summarize
 from baselines.experiments.plots import plot_coverage_curves, plot_step_curves
 from baselines.experiments.protocol import TrialRecord
@@ -66,8 +65,7 @@ def compare_specs(
     for a in agents:
         entry(a)
     sb3 = [a for a in agents if REGISTRY[a].learns_on_budget]
-    if not (math.isfinite(budget_factor) and 0 < budget_factor <= 1000):
-        raise ValueError(f"budget_factor must be in (0, 1000], got {budget_factor!r}")
+    check_budget_factor("budget_factor", budget_factor)
     if budget_factor != 1.0 and sb3_steps is not None:
         raise ValueError("give either sb3_steps or budget_factor, not both")
     if sb3 and sb3_steps is None and "lcrs" not in agents:

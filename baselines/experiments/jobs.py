@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import multiprocessing
 import os
 import socket
@@ -28,6 +29,17 @@ from sweep_env.files import FolderLock, read_json, remove_stale_temps, write_byt
 
 # Bump when a code change alters what a run produces (2: issue 8's fidelity fixes; 3: the move rule, team ray sensing).
 RESULT_VERSION = 3
+
+
+def check_budget_factor(name: str, value: Any) -> None:
+    """A multiple of the LCRS run's step budget (``RunSpec.budget_factor``): a number in (0, 1000], else a
+    ValueError naming ``name``."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not (math.isfinite(value) and 0 < value <= 1000)
+    ):
+        raise ValueError(f"{name} must be in (0, 1000], got {value!r}")
 
 
 @dataclass(frozen=True)

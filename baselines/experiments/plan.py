@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.experiments.jobs import RunSpec
+from baselines.experiments.jobs import RunSpec, check_budget_factor
 from baselines.experiments.protocol import TrialRecord
 from baselines.experiments.registry import entry
 from sweep_env.files import read_json
@@ -153,8 +153,7 @@ class Plan:
             if not entry(a).learns_on_budget:
                 raise ValueError(f"deep_long_agents: {a!r} is not a deep learner (a 'sb3' or 'vector' agent)")
         for f in self.deep_long_factors:
-            if isinstance(f, bool) or not isinstance(f, int | float) or not 0 < f <= 1000:  # also false for nan
-                raise ValueError(f"deep_long_factors must be numbers in (0, 1000], got {f!r}")
+            check_budget_factor("deep_long_factors", f)
 
     @property
     def window(self) -> tuple[int, int]:

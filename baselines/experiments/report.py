@@ -380,7 +380,8 @@ def experiment3(ctx: Context) -> list[str]:
 def deep_budget(ctx: Context) -> list[str]:
     """Deep learners on more steps than LCRS had (``plan.deep_long_agents``), beside LCRS and SB3's PPO."""
     plan = ctx.plan
-    runs = [(label, spec) for label, spec in plan_runs(plan)["deep"] if label.startswith("budget ")]
+    deep = plan_runs(plan)["deep"]
+    runs = [(label, spec) for label, spec in deep if label.startswith("budget ")]
     if not runs:
         return []
     n = plan.deep_long_trials
@@ -412,7 +413,7 @@ def deep_budget(ctx: Context) -> list[str]:
     lcrs = ctx.records([lcrs_spec(plan, 1.0, t) for t in range(n)])
     if lcrs:
         md.append(row("lcrs", "1 x (its own)", lcrs))
-    ppo = ctx.records([spec for label, spec in plan_runs(plan)["deep"] if label == "exp3 ppo" and spec.trial < n])
+    ppo = ctx.records([spec for label, spec in deep if label == "exp3 ppo" and spec.trial < n])
     if ppo:
         md.append(row("ppo (SB3)", "1 x", ppo))
     found: dict[str, list[TrialRecord]] = {}

@@ -127,8 +127,7 @@ class BAStar(Planner):
 
         A shift is two axis steps where they fit and the cell one step beyond is read free (``lane_shift="full"``),
         else an axis step then a diagonal one; where neither fits, the axis step alone gives a half lane along
-        the obstacle. False if no side is
-        useful.
+        the obstacle. False if no side is useful.
         """
         sides = (2, 6) if lane in (0, 4) else (0, 4)
         for v in sides:
@@ -142,15 +141,15 @@ class BAStar(Planner):
             p4 = (p3[0] + m1[0], p3[1] + m1[1])  # read free: the new lane is not the last before a wall
             wide = self.lane_shift == "full" and self.status(p4) > 0
             if wide and self.useful(p3) and self.status(p3) > 0 and self.useful(p2):
+                second = v  # two axis steps
+            elif self.useful(p2):
+                second = diag  # an axis step, then a diagonal one
+            else:
+                second = None
+            if second is not None:
                 if not (yield from self.go(v)):
                     continue
-                if (yield from self.go(v)):
-                    return True
-                return self.useful(self.target(back)) or self.useful(self.pos)
-            if self.useful(p2):
-                if not (yield from self.go(v)):
-                    continue
-                if (yield from self.go(diag)):
+                if (yield from self.go(second)):
                     return True
                 return self.useful(self.target(back)) or self.useful(self.pos)
             if self.useful(p1) and (yield from self.go(v)):  # a half lane: only the axis step fits
