@@ -140,3 +140,42 @@ def test_full_width_lanes_keep_clear_of_walls_in_corridors(layout_seed):
     res = run_episode(env, policy, seed=0)
     assert res.terminated and res.steps < 6 * res.lower_bound_steps, (res.steps, res.lower_bound_steps)
     assert policy.backtracks < 100
+
+
+def test_a_free_reading_clears_a_guessed_obstacle_but_not_a_bump():
+    from baselines.planners.robot import BUMPED, CLOSE, GUESSED, Canvas
+    from sweep_env.sensors import NONE
+
+    p = BAStar()
+    p.map, p.pos = Canvas(), (0, 0)
+    kc, kf = p._limits[0]  # heading 0 (east): close within kc = 20 steps of 1 px, far within kf = 60
+    assert (kc, kf) == (20, 60)
+    p._read(0, CLOSE)  # something within 20 px east: the centre at 20 px is likely blocked, not surely
+    o = p.map.off
+    assert p.map.known[o, o + kc] == GUESSED and p.status((kc, 0)) == -1 and not p.bumped((kc, 0))
+    p.map.known[o, o + 30] = BUMPED
+    p.pos = (-10, 0)
+    p._read(0, NONE)  # nothing within 60 px east of x = -10: a small obstacle, passed by now
+    assert p.status((kc, 0)) == 1  # the reading outranks the guess ...
+    assert p.bumped((30, 0)) and p.status((30, 0)) == -1  # ... and a bump outranks the reading
+
+
+@pytest.mark.parametrize(
+    ("cls", "family", "index"),
+    [(SpiralSTC, "rects", 18), (SpiralSTC, "corridors", 3)],
+)
+def test_planners_backtrack_where_their_first_plan_ends(cls, family, index):
+    # Held-out layouts that Spiral-STC left below 80 % within 20,000 steps: it ran out of mega-cells on its start
+    # lattice (the gaps left held no lattice point) and bounced at random until the cut.
+    import sweep_env
+
+    layout = sweep_env.TEST_LAYOUT_SEEDS[index]
+    env = PoseObservation(
+        gym.make("SweepField-v0", layout_seed=layout, layout_family=family, max_episode_steps=20_000)
+    )
+    policy = cls.for_config(env.unwrapped.config, seed=0)
+    res = run_episode(env, policy, seed=0)
+    assert res.terminated, res.coverage
+    assert policy.backtracks > 0
+    if cls is SpiralSTC:
+        assert policy.anchor != (0, 0)  # it went on from a new lattice

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -108,6 +109,19 @@ def test_keys_follow_settings():
     runs = plan_runs(TINY)["paper"]
     keys = [s.key for _, s in runs]
     assert len(keys) - len(set(keys)) == TINY.trials
+
+
+def test_an_agent_revision_renews_only_that_agents_keys(monkeypatch):
+    from baselines.experiments import registry
+
+    specs = [RunSpec(agent, 0, 200, {"theta": 1.0}) for agent in ("ba_star", "lcrs")]
+    before = [s.key for s in specs]
+    assert specs[0].canonical()["agent_revision"] == registry.REGISTRY["ba_star"].revision >= 1
+    assert "agent_revision" not in specs[1].canonical()  # revision 0 leaves a key as it was
+    bumped = dataclasses.replace(registry.REGISTRY["ba_star"], revision=registry.REGISTRY["ba_star"].revision + 1)
+    monkeypatch.setitem(registry.REGISTRY, "ba_star", bumped)
+    after = [s.key for s in specs]
+    assert after[0] != before[0] and after[1] == before[1]
 
 
 def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):

@@ -73,9 +73,11 @@ class RunSpec:
             del fields["budget_factor"]
         if fields["generalize"] is None:  # nor do those from before Experiment 6
             del fields["generalize"]
-        agent_env = entry(self.agent).env
-        if agent_env:  # the env keywords an agent brings decide its results too (the adaptive-theta LCRS)
-            fields["agent_env"] = agent_env
+        agent = entry(self.agent)
+        if agent.env:  # the env keywords an agent brings decide its results too (the adaptive-theta LCRS)
+            fields["agent_env"] = agent.env
+        if agent.revision:  # a change to one agent's code: only its runs are done anew
+            fields["agent_revision"] = agent.revision
         return json.loads(json.dumps({**fields, "version": RESULT_VERSION}, sort_keys=True))
 
     @property

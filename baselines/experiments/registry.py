@@ -33,6 +33,8 @@ class AgentEntry:
     """LCRS with several robots: one set of macros and values for the team (one robot: plain LCRS)."""
     env: dict[str, Any] = field(default_factory=dict)
     """SweepField-v0 keywords the agent brings (the adaptive-theta LCRS: its ``theta_mode``)."""
+    revision: int = 0
+    """Bump when a change to this agent alone alters its results: its runs get new keys, the others keep theirs."""
 
     @property
     def learns_on_budget(self) -> bool:
@@ -71,8 +73,12 @@ REGISTRY: dict[str, AgentEntry] = {
         AgentEntry("heuristic", "fixed", lambda seed: Heuristic(), "paper's rule: obstacle in front -> left"),
         AgentEntry("random_bounce", "fixed", lambda seed: RandomBounce(seed=seed), "forward, random turn at obstacles"),
         AgentEntry("random", "fixed", lambda seed: RandomPolicy(seed=seed), "uniform random actions"),
-        AgentEntry("ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)"),
-        AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)"),
+        # revision 1: backtracking past the fringe of the swept area; guessed obstacles a reading clears;
+        # Spiral-STC's backtracking to new trees and lattices
+        AgentEntry(
+            "ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)", revision=1
+        ),
+        AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)", revision=1),
         AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),
         AgentEntry("ppo", "sb3", "ppo", "Stable-Baselines3 PPO"),
         AgentEntry("ppo_egocentric", "sb3", "ppo_egocentric", "SB3 PPO, MultiInputPolicy on obs_mode='egocentric'"),

@@ -30,9 +30,7 @@ Here, on SweepField-v0's raster with its three actions:
 
 from __future__ import annotations
 
-import heapq
-
-from baselines.planners.robot import Actions, Planner
+from baselines.planners.robot import EXPLORE, Actions, Planner, Target
 
 
 class BAStar(Planner):
@@ -80,15 +78,14 @@ class BAStar(Planner):
             # Where a new boustrophedon would sweep a region, first; then any fresh point; then the scraps;
             # each first among the points the sensors have read free, then among the unknown ones.
             passes = [
-                (g, reg, known)
+                Target(g, known, self.starts_region if region else None)
                 for known in (True, False)
-                for g, reg in ((self.fresh_gain, True), (self.fresh_gain, False), (self.lane_gain, False))
+                for g, region in ((self.fresh_gain, True), (self.fresh_gain, False), (self.lane_gain, False))
             ]
-            for gain, region, known in passes:
-                path = self.backtrack(gain, region, known)
-                if path is not None:
-                    break
-            else:
+            path = self.backtrack(passes)
+            if path is None:  # nothing next to the trail: look past the fringe of what it has swept
+                path = self.backtrack(passes, explore=EXPLORE)
+            if path is None:
                 return
             self.backtracks += 1
             yield from self.follow(path)
@@ -155,65 +152,3 @@ class BAStar(Planner):
             if self.useful(p1) and (yield from self.go(v)):  # a half lane: only the axis step fits
                 return True
         return False
-
-    def backtrack(self, gain: int, region: bool = False, known: bool = False) -> list[int] | None:
-        """Headings to the position, cheapest to reach, whose footprint adds ``gain`` pixels (with ``region``, one
-        from which a boustrophedon would sweep a region: :meth:`starts_region`; with ``known``, one the sensors read
-        free).
-
-        BA* plans the way back with A* over its covered cells; here a uniform-cost search over (cell, heading)
-        counts what a path really costs in steps, a forward move or a 45 degree rotation each. Paths run through
-        the cells the robot has visited and, one move off them, cells the sensors have read free (so the path
-        can hop between two lanes, not only follow them). None if no such position is in reach.
-        """
-        start = (self.pos, self.heading)
-        cost = {start: 0}
-        prev: dict[tuple[tuple[int, int], int], tuple[tuple[tuple[int, int], int], int | None] | None] = {start: None}
-        heap = [(0, 0, start, True)]
-        checked: dict[tuple[int, int], bool] = {}
-        tick = 0
-        while heap:
-            g, _, state, on_trail = heapq.heappop(heap)
-            if g > cost[state]:
-                continue
-            c, h = state
-            nexts = [((c, (h + 1) % 8), None, on_trail), ((c, (h - 1) % 8), None, on_trail)]
-            q = (c[0] + self.moves[h][0], c[1] + self.moves[h][1])
-            if q in self.visited:
-                if self.passable(q):
-                    nexts.append(((q, h), h, True))
-            elif on_trail:
-                hit = checked.get(q)
-                if hit is None:
-                    status = self.status(q)
-                    ok = (status > 0 or not known) and self.useful(q, gain)
-                    hit = checked[q] = bool(ok and (not region or self.starts_region(q)))
-                    if not hit and status <= 0:
-                        checked[q] = False
-                if hit:
-                    prev[(q, h)] = (state, h)
-                    return self._headings(prev, (q, h))
-                if self.status(q) > 0:  # a known-free cell next to the trail: a hop
-                    nexts.append(((q, h), h, False))
-            for nstate, move, trail in nexts:
-                if move is None and nstate[0] != c:
-                    continue
-                ng = g + 1
-                if ng < cost.get(nstate, 1 << 30):
-                    cost[nstate] = ng
-                    prev[nstate] = (state, move)
-                    tick += 1
-                    heapq.heappush(heap, (ng, tick, nstate, trail))
-        return None
-
-    @staticmethod
-    def _headings(prev: dict, end: tuple[tuple[int, int], int]) -> list[int]:
-        """The forward moves (their headings) on the way to ``end``; rotations in between are :meth:`go`'s."""
-        out = []
-        step = prev[end]
-        while step is not None:
-            state, move = step
-            if move is not None:
-                out.append(move)
-            step = prev[state]
-        return out[::-1]

@@ -6,7 +6,8 @@ radius, step length, sensor ranges), nothing of the layout. From them it keeps:
 
 * ``swept``: the pixels its own footprints have covered (exact: it knows where it has been);
 * ``known``: per pixel, as a possible centre of the robot, +1 free (visited, or read free by a
-  sensor), -1 blocked (a bump, or a ``close`` reading), 0 unknown.
+  sensor), -1 blocked (a bump), -2 likely blocked (a ``close`` reading: a free reading later clears
+  it, as a small obstacle may leave the cell beyond it free), 0 unknown.
 
 Planners are written as generators of actions (:meth:`Planner.plan`): ``yield
 action`` hands one action to the env, and the code after it sees the new pose.
@@ -17,10 +18,11 @@ the time limit.
 
 from __future__ import annotations
 
+import heapq
 import math
 import random
-from collections.abc import Generator, Iterable
-from typing import Any
+from collections.abc import Callable, Generator, Iterable, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -28,8 +30,21 @@ from sweep_env.geometry import HEADING_DIRS, disk_offsets, lattice_moves
 from sweep_env.sensors import CLOSE, FAR, decode_obs
 
 FORWARD, LEFT, RIGHT = 0, 1, 2
+BUMPED, GUESSED = -1, -2  # the two kinds of blocked in a planner's map
+EXPLORE = 3  # moves off its trail a backtracking path may go when nothing next to the trail is left
 Cell = tuple[int, int]
 Actions = Generator[int, None, Any]
+
+
+class Target(NamedTuple):
+    """What a backtracking point must be (:meth:`Planner.backtrack`)."""
+
+    gain: int
+    """Pixels its footprint must add to what the robot has swept."""
+    known: bool = False
+    """Whether the sensors must have read it free (else it may be unknown)."""
+    accept: Callable[[Cell], bool] | None = None
+    """Any test of its own."""
 
 
 class Canvas:
@@ -160,17 +175,23 @@ class Planner:
         o, a = self.map.off, self.map.known
         j = np.arange(1, first)
         line = a[py + o + dy * j, px + o + dx * j]
-        a[py + o + dy * j, px + o + dx * j] = np.where(line < 0, line, 1)  # a bump outranks a reading
-        if reading == CLOSE:  # the footprint touches within kc steps, and an obstacle spans >= 2r + 1 steps
+        a[py + o + dy * j, px + o + dx * j] = np.where(line == BUMPED, line, 1)  # a bump outranks a reading
+        if reading == CLOSE:  # the footprint touches within kc steps; an obstacle spanning 2r + 1 steps blocks kc
             bx, by = px + dx * kc, py + dy * kc
             if a[by + o, bx + o] == 0:
-                a[by + o, bx + o] = -1
+                a[by + o, bx + o] = GUESSED
 
     def status(self, c: Cell) -> int:
-        """+1 known free, -1 known blocked, 0 unknown (also anywhere the map has not reached yet)."""
+        """+1 known free, -1 blocked or likely so, 0 unknown (also anywhere the map has not reached yet)."""
         o, n = self.map.off, self.map.known.shape[0]
         x, y = c[0] + o, c[1] + o
-        return int(self.map.known[y, x]) if 0 <= x < n and 0 <= y < n else 0
+        return max(int(self.map.known[y, x]), BUMPED) if 0 <= x < n and 0 <= y < n else 0
+
+    def bumped(self, c: Cell) -> bool:
+        """Whether the robot has bumped into ``c`` (a blocked mark that no reading overrides)."""
+        o, n = self.map.off, self.map.known.shape[0]
+        x, y = c[0] + o, c[1] + o
+        return 0 <= x < n and 0 <= y < n and int(self.map.known[y, x]) == BUMPED
 
     def gain(self, c: Cell) -> int:
         """Pixels the footprint at ``c`` would add to what the robot has swept (all free if ``c`` is)."""
@@ -203,7 +224,7 @@ class Planner:
                 self.recent[goal] = self.t
             else:
                 self.map.ensure(goal[0], goal[1], 1)
-                self.map.known[goal[1] + self.map.off, goal[0] + self.map.off] = -1
+                self.map.known[goal[1] + self.map.off, goal[0] + self.map.off] = BUMPED
             return False
         return True
 
@@ -239,6 +260,83 @@ class Planner:
                         nxt.append(q)
             frontier = nxt
         return None
+
+    def useful(self, c: Cell, gain: int) -> bool:
+        """Whether ``c`` is not known blocked and its footprint would add at least ``gain`` swept pixels."""
+        return self.status(c) >= 0 and self.gain(c) >= gain
+
+    def backtrack(self, passes: Sequence[Target], explore: int = 0) -> list[int] | None:
+        """Headings to the position, cheapest to reach, that meets the first of ``passes`` any position in reach
+        meets (a :class:`Target` each: what its footprint must add, whether the sensors must have read it free,
+        and any test of its own).
+
+        BA* plans the way back with A* over its covered cells; here a uniform-cost search over (cell, heading)
+        counts what a path really costs in steps, a forward move or a 45 degree rotation each. Paths run through
+        the cells the robot has visited and, one move off them, cells the sensors have read free (so the path
+        can hop between two lanes, not only follow them). One search serves every pass: it is the one each
+        pass alone would make, and keeps the cheapest position of each. With ``explore`` = k > 0 (when that
+        finds nothing), paths may go up to k moves off the trail, also through cells the robot has not been to
+        and has not bumped into where their footprint would add less than every pass asks (the fringe of what
+        it has swept, which a guessed obstacle or an unread cell may hide), to positions up to k + 1 moves off.
+        None if no position meets any pass.
+        """
+        start = (self.pos, self.heading)
+        cost = {start: 0}
+        prev: dict[tuple[Cell, int], tuple[tuple[Cell, int], int | None] | None] = {start: None}
+        heap = [(0, 0, start, 0)]  # (cost, tie, state, moves off the trail)
+        found: dict[int, tuple[Cell, int]] = {}  # pass -> its cheapest end state
+        seen: dict[Cell, bool] = {}  # cells already tested against the passes: whether a path may explore them
+        least = min(t.gain for t in passes)
+        tick = 0
+        while heap:
+            g, _, state, off = heapq.heappop(heap)
+            if g > cost[state]:
+                continue
+            c, h = state
+            nexts = [((c, (h + 1) % 8), None, off), ((c, (h - 1) % 8), None, off)]
+            q = (c[0] + self.moves[h][0], c[1] + self.moves[h][1])
+            if q in self.visited:
+                if self.passable(q):
+                    nexts.append(((q, h), h, 0))
+            elif off <= explore:
+                if q not in seen:
+                    status = self.status(q)
+                    g_q = self.gain(q)
+                    if status >= 0:
+                        for i, t in enumerate(passes):
+                            meets = i not in found and g_q >= t.gain and (status > 0 or not t.known)
+                            if meets and (t.accept is None or t.accept(q)):
+                                prev.setdefault((q, h), (state, h))
+                                found[i] = (q, h)
+                    seen[q] = explore > 0 and g_q < least and not self.bumped(q)
+                    if 0 in found:
+                        break
+                if self.status(q) > 0 or seen[q]:  # a hop off the trail
+                    nexts.append(((q, h), h, off + 1))
+            for nstate, move, trail in nexts:
+                if move is None and nstate[0] != c:
+                    continue
+                ng = g + 1
+                if ng < cost.get(nstate, 1 << 30):
+                    cost[nstate] = ng
+                    prev[nstate] = (state, move)
+                    tick += 1
+                    heapq.heappush(heap, (ng, tick, nstate, trail))
+        if not found:
+            return None
+        return self._headings(prev, found[min(found)])
+
+    @staticmethod
+    def _headings(prev: dict, end: tuple[Cell, int]) -> list[int]:
+        """The forward moves (their headings) on the way to ``end``; rotations in between are :meth:`go`'s."""
+        out = []
+        step = prev[end]
+        while step is not None:
+            state, move = step
+            if move is not None:
+                out.append(move)
+            step = prev[state]
+        return out[::-1]
 
     @staticmethod
     def _unwind(prev: dict[Cell, tuple[Cell, int] | None], end: Cell) -> list[int]:

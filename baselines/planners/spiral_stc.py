@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Generator
 
-from baselines.planners.robot import Actions, Cell, Planner
+from baselines.planners.robot import EXPLORE, Actions, Cell, Planner, Target
 
 AXES = (0, 2, 4, 6)  # east, north, west, south: counterclockwise on screen
 # Around a mega-cell counterclockwise: bottom-left, bottom-right, top-right, top-left (screen y grows down).
@@ -42,14 +42,18 @@ class SpiralSTC(Planner):
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.sub = self.moves[0][0]  # a subcell: one axis step
+        self.min_gain = max(1, round(0.3 * self.gain_max))  # what a subcell must add to be worth a visit
+        self.fresh_gain = max(1, round(0.5 * len(self._fp_x)))
+        self.anchor: Cell = (0, 0)  # the pixel of subcell (0, 0): where the lattice's first tree began
+        self.backtracks = 0
 
     # ------------------------------------------------------------ cells
     def here(self) -> Cell:
         """The subcell the robot is in."""
-        return round(self.pos[0] / self.sub), round(self.pos[1] / self.sub)
+        return round((self.pos[0] - self.anchor[0]) / self.sub), round((self.pos[1] - self.anchor[1]) / self.sub)
 
     def pixel(self, s: Cell) -> Cell:
-        return s[0] * self.sub, s[1] * self.sub
+        return self.anchor[0] + s[0] * self.sub, self.anchor[1] + s[1] * self.sub
 
     @staticmethod
     def mega(s: Cell) -> Cell:
@@ -71,8 +75,34 @@ class SpiralSTC(Planner):
 
     # ------------------------------------------------------------ the tree
     def plan(self) -> Actions:
-        root = self.mega(self.here())
-        old = {root}
+        self.anchor, self.backtracks = self.pos, 0
+        while True:
+            old: set[Cell] = set()  # mega-cells this lattice's trees have entered
+            while True:
+                yield from self.tree(self.mega(self.here()), old)
+                # Backtracking, as on-line STC's successors do: to the nearest mega-cell of this lattice that no
+                # tree has entered, over visited subcells; a new tree grows from there.
+                goals = self.unreached(old)
+                path = self.route(goals, self.visited, AXES) if goals else None
+                if path is None:
+                    break
+                self.backtracks += 1
+                yield from self.follow(path)
+            # Nothing left in reach on this lattice (a gap between obstacles may hold no lattice point): the
+            # cheapest position over all eight moves that still adds to the swept area starts a new lattice.
+            passes = [Target(g, known) for known in (True, False) for g in (self.fresh_gain, self.min_gain)]
+            path = self.backtrack(passes)
+            if path is None:  # nothing next to the trail: look past the fringe of what it has swept
+                path = self.backtrack(passes, explore=EXPLORE)
+            if path is None:
+                return
+            self.backtracks += 1
+            yield from self.follow(path)
+            self.anchor = self.pos
+
+    def tree(self, root: Cell, old: set[Cell]) -> Actions:
+        """Grow one spanning tree from ``root`` depth first, counterclockwise, and come back to ``root``."""
+        old.add(root)
         # (mega-cell, directions still to scan, direction of the parent or None)
         stack: list[tuple[Cell, list[int], int | None]] = [(root, list(AXES), None)]
         while stack:
@@ -80,7 +110,7 @@ class SpiralSTC(Planner):
             while dirs:
                 d = dirs.pop(0)
                 y = self.neighbour(x, d)
-                if y in old:
+                if y in old or self.covered(y):
                     continue
                 old.add(y)
                 if (yield from self.cross(x, d)):
@@ -88,10 +118,31 @@ class SpiralSTC(Planner):
                     # counterclockwise, starting next to the parent: the spiral order
                     stack.append((y, [(back + 2 * k) % 8 for k in (1, 2, 3)], back))
                     break
+                old.discard(y)  # not entered from here: another side, or backtracking, may still reach it
             else:
                 stack.pop()
                 if parent is not None:
                     yield from self.cross(x, parent)  # back along the right side of the tree edge
+
+    def unreached(self, old: set[Cell]) -> set[Cell]:
+        """Pixels of the subcells, one axis step from a visited one and not known blocked, of mega-cells no tree
+        has entered."""
+        goals = set()
+        ax, ay = self.anchor
+        for p in self.visited:
+            if (p[0] - ax) % self.sub or (p[1] - ay) % self.sub:
+                continue  # on another lattice
+            s = (p[0] - ax) // self.sub, (p[1] - ay) // self.sub
+            for h in AXES:
+                n = self.neighbour(s, h)  # one subcell over (neighbour() steps the same on either grid)
+                q = self.pixel(n)
+                if self.mega(n) not in old and q not in self.visited and self.useful(q, self.min_gain):
+                    goals.add(q)
+        return goals
+
+    def covered(self, m: Cell) -> bool:
+        """Whether no subcell of mega-cell ``m`` would add ``min_gain`` pixels (swept from another lattice)."""
+        return not any(self.useful(self.pixel(self.corner(m, i)), self.min_gain) for i in range(4))
 
     def cross(self, m: Cell, d: int) -> Generator[int, None, bool]:
         """From inside mega-cell ``m``, walk counterclockwise to the side towards ``d`` and cross it.
