@@ -170,9 +170,7 @@ def test_planners_backtrack_where_their_first_plan_ends(cls, family, index):
     import sweep_env
 
     layout = sweep_env.TEST_LAYOUT_SEEDS[index]
-    env = PoseObservation(
-        gym.make("SweepField-v0", layout_seed=layout, layout_family=family, max_episode_steps=20_000)
-    )
+    env = PoseObservation(gym.make("SweepField-v0", layout_seed=layout, layout_family=family, max_episode_steps=20_000))
     policy = cls.for_config(env.unwrapped.config, seed=0)
     res = run_episode(env, policy, seed=0)
     assert res.terminated, res.coverage
