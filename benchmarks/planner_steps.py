@@ -2,7 +2,7 @@
 
 Run ``python benchmarks/planner_steps.py``; it prints, per planner and layout
 seed, the steps to 80 %, their ratio to the zero-overlap lower bound, forward
-moves, rotations, blocked moves, overlap and (BA*) the backtracks, then the
+moves, rotations, blocked moves, overlap and the backtracks, then the
 means over the seeds. One episode per seed (the planners do not learn; the
 start pose is the episode's, reset seed 0).
 """
@@ -52,7 +52,7 @@ def main() -> None:
             policy = PLANNERS[name](seed=seed)
             res = run_episode(env, policy, seed=0)
             env.close()
-            backtracks = getattr(policy, "backtracks", float("nan"))  # BA* only
+            backtracks = policy.backtracks
             row = (res.steps / res.lower_bound_steps, res.forward, res.rotations, res.blocked, res.overlap, backtracks)
             rows.append(row)
             print(

@@ -18,9 +18,9 @@ the time limit.
 
 from __future__ import annotations
 
-import heapq
 import math
 import random
+from collections import deque
 from collections.abc import Callable, Generator, Iterable, Sequence
 from typing import Any, NamedTuple
 
@@ -283,25 +283,27 @@ class Planner:
         start = (self.pos, self.heading)
         cost = {start: 0}
         prev: dict[tuple[Cell, int], tuple[tuple[Cell, int], int | None] | None] = {start: None}
-        heap = [(0, 0, start, 0)]  # (cost, tie, state, moves off the trail)
+        # Every move costs 1, so first in, first out pops in order of cost (and, on a tie, of arrival).
+        queue = deque([(0, start, 0)])  # (cost, state, moves off the trail)
         found: dict[int, tuple[Cell, int]] = {}  # pass -> its cheapest end state
         seen: dict[Cell, bool] = {}  # cells already tested against the passes: whether a path may explore them
         least = min(t.gain for t in passes)
-        tick = 0
-        while heap:
-            g, _, state, off = heapq.heappop(heap)
+        moves, visited, status_of = self.moves, self.visited, self.status
+        while queue:
+            g, state, off = queue.popleft()
             if g > cost[state]:
                 continue
             c, h = state
+            ng = g + 1
             nexts = [((c, (h + 1) % 8), None, off), ((c, (h - 1) % 8), None, off)]
-            q = (c[0] + self.moves[h][0], c[1] + self.moves[h][1])
-            if q in self.visited:
+            q = (c[0] + moves[h][0], c[1] + moves[h][1])
+            if q in visited:
                 if self.passable(q):
                     nexts.append(((q, h), h, 0))
             elif off <= explore:
+                status = status_of(q)
                 if q not in seen:
-                    status = self.status(q)
-                    g_q = self.gain(q)
+                    g_q = self.gain(q) if status >= 0 or explore else 0
                     if status >= 0:
                         for i, t in enumerate(passes):
                             meets = i not in found and g_q >= t.gain and (status > 0 or not t.known)
@@ -311,17 +313,13 @@ class Planner:
                     seen[q] = explore > 0 and g_q < least and not self.bumped(q)
                     if 0 in found:
                         break
-                if self.status(q) > 0 or seen[q]:  # a hop off the trail
+                if status > 0 or seen[q]:  # a hop off the trail
                     nexts.append(((q, h), h, off + 1))
             for nstate, move, trail in nexts:
-                if move is None and nstate[0] != c:
-                    continue
-                ng = g + 1
                 if ng < cost.get(nstate, 1 << 30):
                     cost[nstate] = ng
                     prev[nstate] = (state, move)
-                    tick += 1
-                    heapq.heappush(heap, (ng, tick, nstate, trail))
+                    queue.append((ng, nstate, trail))
         if not found:
             return None
         return self._headings(prev, found[min(found)])
