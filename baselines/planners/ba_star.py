@@ -30,7 +30,7 @@ Here, on SweepField-v0's raster with its three actions:
 
 from __future__ import annotations
 
-from baselines.planners.robot import EXPLORE, Actions, Planner, Target
+from baselines.planners.robot import Actions, Planner, Target
 
 
 class BAStar(Planner):
@@ -83,8 +83,6 @@ class BAStar(Planner):
                 for g, region in ((self.fresh_gain, True), (self.fresh_gain, False), (self.lane_gain, False))
             ]
             path = self.backtrack(passes)
-            if path is None:  # nothing next to the trail: look past the fringe of what it has swept
-                path = self.backtrack(passes, explore=EXPLORE)
             if path is None:
                 return
             self.backtracks += 1

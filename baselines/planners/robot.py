@@ -265,7 +265,7 @@ class Planner:
         """Whether ``c`` is not known blocked and its footprint would add at least ``gain`` swept pixels."""
         return self.status(c) >= 0 and self.gain(c) >= gain
 
-    def backtrack(self, passes: Sequence[Target], explore: int = 0) -> list[int] | None:
+    def backtrack(self, passes: Sequence[Target], explore: int = EXPLORE) -> list[int] | None:
         """Headings to the position, cheapest to reach, that meets the first of ``passes`` any position in reach
         meets (a :class:`Target` each: what its footprint must add, whether the sensors must have read it free,
         and any test of its own).
@@ -274,12 +274,17 @@ class Planner:
         counts what a path really costs in steps, a forward move or a 45 degree rotation each. Paths run through
         the cells the robot has visited and, one move off them, cells the sensors have read free (so the path
         can hop between two lanes, not only follow them). One search serves every pass: it is the one each
-        pass alone would make, and keeps the cheapest position of each. With ``explore`` = k > 0 (when that
-        finds nothing), paths may go up to k moves off the trail, also through cells the robot has not been to
+        pass alone would make, and keeps the cheapest position of each. When that finds nothing, a second
+        search lets paths go up to ``explore`` moves off the trail, also through cells the robot has not been to
         and has not bumped into where their footprint would add less than every pass asks (the fringe of what
-        it has swept, which a guessed obstacle or an unread cell may hide), to positions up to k + 1 moves off.
-        None if no position meets any pass.
+        it has swept, which a guessed obstacle or an unread cell may hide), to positions up to ``explore`` + 1
+        moves off. None if no position meets any pass.
         """
+        path = self._search(passes, 0)
+        return path if path is not None or explore == 0 else self._search(passes, explore)
+
+    def _search(self, passes: Sequence[Target], explore: int) -> list[int] | None:
+        """:meth:`backtrack`'s search, with paths up to ``explore`` moves off the trail (0: one known-free hop)."""
         start = (self.pos, self.heading)
         cost = {start: 0}
         prev: dict[tuple[Cell, int], tuple[tuple[Cell, int], int | None] | None] = {start: None}

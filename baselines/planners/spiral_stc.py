@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Generator
 
-from baselines.planners.robot import EXPLORE, Actions, Cell, Planner, Target
+from baselines.planners.robot import Actions, Cell, Planner, Target
 
 AXES = (0, 2, 4, 6)  # east, north, west, south: counterclockwise on screen
 # Around a mega-cell counterclockwise: bottom-left, bottom-right, top-right, top-left (screen y grows down).
@@ -92,8 +92,6 @@ class SpiralSTC(Planner):
             # cheapest position over all eight moves that still adds to the swept area starts a new lattice.
             passes = [Target(g, known) for known in (True, False) for g in (self.fresh_gain, self.min_gain)]
             path = self.backtrack(passes)
-            if path is None:  # nothing next to the trail: look past the fringe of what it has swept
-                path = self.backtrack(passes, explore=EXPLORE)
             if path is None:
                 return
             self.backtracks += 1
