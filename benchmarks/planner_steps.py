@@ -10,17 +10,16 @@ start pose is the episode's, reset seed 0).
 from __future__ import annotations
 
 import argparse
-from functools import partial
 
 import gymnasium as gym
 import numpy as np
 
 import sweep_env  # noqa: F401  (registers SweepField-v0)
-from baselines.planners import BAStar, PoseObservation, SpiralSTC
+from baselines.planners import BAStar, BAStarFull, PoseObservation, SpiralSTC
 from lcrs_agent import run_episode
 from sweep_env.config import LAYOUT_FAMILIES
 
-PLANNERS = {"ba_star": BAStar, "ba_star_full": partial(BAStar, lane_shift="full"), "spiral_stc": SpiralSTC}
+PLANNERS = {"ba_star": BAStar, "ba_star_full": BAStarFull, "spiral_stc": SpiralSTC}
 
 
 def main() -> None:

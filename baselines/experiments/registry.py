@@ -6,7 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from baselines.planners import BAStar, SpiralSTC
+from baselines.planners import BAStar, BAStarFull, SpiralSTC
 from baselines.policies import Heuristic, RandomBounce, RandomPolicy
 
 
@@ -77,6 +77,13 @@ REGISTRY: dict[str, AgentEntry] = {
         # Spiral-STC's backtracking to new trees and lattices
         AgentEntry(
             "ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)", revision=1
+        ),
+        AgentEntry(
+            "ba_star_full",
+            "planner",
+            BAStarFull,
+            "on-line BA* with robot-wide lanes where they fit (lane_shift='full')",
+            revision=1,
         ),
         AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)", revision=1),
         AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),

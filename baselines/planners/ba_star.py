@@ -150,3 +150,12 @@ class BAStar(Planner):
             if self.useful(p1) and (yield from self.go(v)):  # a half lane: only the axis step fits
                 return True
         return False
+
+
+class BAStarFull(BAStar):
+    """:class:`BAStar` with ``lane_shift="full"``: the registry's ``ba_star_full``."""
+
+    name = "ba_star_full"
+
+    def __init__(self, *args, lane_shift: str = "full", **kwargs) -> None:
+        super().__init__(*args, lane_shift=lane_shift, **kwargs)
