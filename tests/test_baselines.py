@@ -110,6 +110,7 @@ def test_protocol_errors():
         "random_bounce",
         "random",
         "ba_star",
+        "ba_star_full",
         "spiral_stc",
         "dqn",
         "ppo",
