@@ -17,6 +17,13 @@ not left out (the basic algorithm's loss): the robot covers its free
 subcells, walking around a blocked one over subcells it has visited, and
 enters a neighbour over either pair of subcells across their side (in the
 spirit of Full Spiral-STC).
+
+When a tree is done, the robot backtracks over visited subcells to the
+nearest mega-cell no tree has entered and grows a new tree there. Where its
+lattice reaches nothing more (a gap between obstacles may hold no lattice
+point), the base planner's backtracking search over all eight moves takes it
+to the cheapest position that still adds to the swept area, and a new lattice
+starts there.
 """
 
 from __future__ import annotations
