@@ -22,10 +22,13 @@ Here, on SweepField-v0's raster with its three actions:
   to a wall a robot-wide lane leaves a sliver that only a bump per cell
   sweeps, so the narrower shift is kept there. Where no two-step shift fits,
   the axis step alone gives a half lane along a wall.
-* Backtracking: breadth-first over the cells the robot has visited, the
-  nearest position next to them that is useful; the path there is the
-  shortest one in moves over visited cells (BA* uses A* over its covered
-  cells; with unit move costs breadth-first search finds the same length).
+* Backtracking (:meth:`~baselines.planners.robot.Planner.backtrack`): the
+  position next to the cells the robot has visited that is useful and
+  cheapest to reach in steps, moves and rotations (BA* uses A* over its
+  covered cells; with unit costs a breadth-first search finds the same
+  length). When none is left, the search looks a few moves past the fringe
+  of the swept area, where an unread cell or a guessed obstacle may hide
+  the way on.
 """
 
 from __future__ import annotations
