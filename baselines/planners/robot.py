@@ -31,7 +31,7 @@ from sweep_env.sensors import CLOSE, FAR, decode_obs
 
 FORWARD, LEFT, RIGHT = 0, 1, 2
 BUMPED, GUESSED = -1, -2  # the two kinds of blocked in a planner's map
-EXPLORE = 3  # moves off its trail a backtracking path may go when nothing next to the trail is left
+EXPLORE = 3  # hops past the first off its trail a backtracking path may make when nothing next to it is left
 Cell = tuple[int, int]
 Actions = Generator[int, None, Any]
 
@@ -275,16 +275,17 @@ class Planner:
         the cells the robot has visited and, one move off them, cells the sensors have read free (so the path
         can hop between two lanes, not only follow them). One search serves every pass: it is the one each
         pass alone would make, and keeps the cheapest position of each. When that finds nothing, a second
-        search lets paths go up to ``explore`` moves off the trail, also through cells the robot has not been to
-        and has not bumped into where their footprint would add less than every pass asks (the fringe of what
-        it has swept, which a guessed obstacle or an unread cell may hide), to positions up to ``explore`` + 1
-        moves off. None if no position meets any pass.
+        search lets paths and positions go up to ``explore`` + 1 moves off the trail, also through cells the
+        robot has not been to and has not bumped into where their footprint would add less than every pass asks
+        (the fringe of what it has swept, which a guessed obstacle or an unread cell may hide). A state is kept
+        at its first, cheapest arrival, so a path with fewer moves off the trail at the same cost is not tried
+        again. None if no position meets any pass.
         """
         path = self._search(passes, 0)
         return path if path is not None or explore == 0 else self._search(passes, explore)
 
     def _search(self, passes: Sequence[Target], explore: int) -> list[int] | None:
-        """:meth:`backtrack`'s search, with paths up to ``explore`` moves off the trail (0: one known-free hop)."""
+        """:meth:`backtrack`'s search, with ``explore`` hops past the first off the trail (0: one known-free hop)."""
         start = (self.pos, self.heading)
         cost = {start: 0}
         prev: dict[tuple[Cell, int], tuple[tuple[Cell, int], int | None] | None] = {start: None}

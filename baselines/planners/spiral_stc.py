@@ -130,8 +130,9 @@ class SpiralSTC(Planner):
                     yield from self.cross(x, parent)  # back along the right side of the tree edge
 
     def unreached(self, old: set[Cell]) -> set[Cell]:
-        """Pixels of the subcells, one axis step from a visited one and not known blocked, of mega-cells no tree
-        has entered."""
+        """Pixels of the subcells one axis step from a visited one of this lattice, themselves not visited and
+        worth a visit (``useful`` with ``min_gain``: not known blocked, adding pixels), in mega-cells no tree of
+        this lattice has entered."""
         goals = set()
         ax, ay = self.anchor
         for p in self.visited:
