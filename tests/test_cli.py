@@ -79,7 +79,15 @@ def test_ctrl_c_saves_a_resumable_checkpoint(tmp_path):
         "1",
         *ENV,
     ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # The child takes Ctrl-C as a shell gives it, whatever disposition an earlier test left in this process
+    # (an ignored SIGINT is inherited across exec, and Python then never raises KeyboardInterrupt).
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     assert proc.stdout.readline().startswith("training lcrs")
     while not (tmp_path / "agent.json").exists():  # the event: the first episode's checkpoint is written
         assert proc.poll() is None, proc.stderr.read()
