@@ -73,7 +73,7 @@ class BAStar(Planner):
         }
 
     def useful(self, c: tuple[int, int], gain: int | None = None) -> bool:
-        return self.status(c) >= 0 and self.gain(c) >= (self.lane_gain if gain is None else gain)
+        return super().useful(c, self.lane_gain if gain is None else gain)
 
     def plan(self) -> Actions:
         while True:

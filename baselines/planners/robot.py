@@ -183,15 +183,17 @@ class Planner:
 
     def status(self, c: Cell) -> int:
         """+1 known free, -1 blocked or likely so, 0 unknown (also anywhere the map has not reached yet)."""
-        o, n = self.map.off, self.map.known.shape[0]
-        x, y = c[0] + o, c[1] + o
-        return max(int(self.map.known[y, x]), BUMPED) if 0 <= x < n and 0 <= y < n else 0
+        return max(self._mark(c), BUMPED)
 
     def bumped(self, c: Cell) -> bool:
         """Whether the robot has bumped into ``c`` (a blocked mark that no reading overrides)."""
+        return self._mark(c) == BUMPED
+
+    def _mark(self, c: Cell) -> int:
+        """The map's value at ``c``: 1, 0, BUMPED or GUESSED (0 where the map has not reached yet)."""
         o, n = self.map.off, self.map.known.shape[0]
         x, y = c[0] + o, c[1] + o
-        return 0 <= x < n and 0 <= y < n and int(self.map.known[y, x]) == BUMPED
+        return int(self.map.known[y, x]) if 0 <= x < n and 0 <= y < n else 0
 
     def gain(self, c: Cell) -> int:
         """Pixels the footprint at ``c`` would add to what the robot has swept (all free if ``c`` is)."""
