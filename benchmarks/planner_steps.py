@@ -10,16 +10,17 @@ start pose is the episode's, reset seed 0).
 from __future__ import annotations
 
 import argparse
+from functools import partial
 
 import gymnasium as gym
 import numpy as np
 
 import sweep_env  # noqa: F401  (registers SweepField-v0)
-from baselines.planners import BAStar, BAStarFull, PoseObservation, SpiralSTC
+from baselines.planners import BAStar, PoseObservation, SpiralSTC
 from lcrs_agent import run_episode
 from sweep_env.config import LAYOUT_FAMILIES
 
-PLANNERS = {"ba_star": BAStar, "ba_star_full": BAStarFull, "spiral_stc": SpiralSTC}
+PLANNERS = {"ba_star": BAStar, "ba_star_diagonal": partial(BAStar, lane_shift="diagonal"), "spiral_stc": SpiralSTC}
 
 
 def main() -> None:
@@ -27,7 +28,7 @@ def main() -> None:
     p.add_argument(
         "--planners",
         default="ba_star,spiral_stc",
-        help="comma-separated, from: ba_star, ba_star_full (lane_shift='full'), spiral_stc",
+        help="comma-separated, from: ba_star, ba_star_diagonal (lane_shift='diagonal'), spiral_stc",
     )
     p.add_argument("--seeds", type=int, default=10, help="layout seeds 0 .. N-1")
     p.add_argument("--cap", type=int, default=30_000, help="step limit of an episode")

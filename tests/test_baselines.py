@@ -110,7 +110,6 @@ def test_protocol_errors():
         "random_bounce",
         "random",
         "ba_star",
-        "ba_star_full",
         "spiral_stc",
         "dqn",
         "ppo",

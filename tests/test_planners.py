@@ -124,7 +124,7 @@ def test_full_width_lane_shifts_need_fewer_steps_on_the_papers_field():
         assert res.terminated
         steps[shift] = res.steps
     assert steps["full"] < 0.95 * steps["diagonal"], steps
-    assert BAStar().lane_shift == "diagonal"
+    assert BAStar().lane_shift == "full"
     with pytest.raises(ValueError, match="lane_shift must be one of 'diagonal', 'full', got 'wide'"):
         BAStar(lane_shift="wide")
 
@@ -136,7 +136,7 @@ def test_full_width_lanes_keep_clear_of_walls_in_corridors(layout_seed):
     env = PoseObservation(
         gym.make("SweepField-v0", layout_seed=layout_seed, layout_family="corridors", max_episode_steps=8000)
     )
-    policy = BAStar.for_config(env.unwrapped.config, seed=0, lane_shift="full")
+    policy = BAStar.for_config(env.unwrapped.config, seed=0)
     res = run_episode(env, policy, seed=0)
     assert res.terminated and res.steps < 6 * res.lower_bound_steps, (res.steps, res.lower_bound_steps)
     assert policy.backtracks < 100
@@ -177,3 +177,14 @@ def test_planners_backtrack_where_their_first_plan_ends(cls, family, index):
     assert policy.backtracks > 0
     if cls is SpiralSTC:
         assert policy.anchor != (0, 0)  # it went on from a new lattice
+
+
+def test_ba_star_needs_at_most_twice_the_lower_bound_on_the_papers_fields():
+    # The paper's field, layout seeds 0-9 (benchmarks/planner_steps.py): 2.24 x with 17 px lanes, 1.98 x now.
+    ratios = []
+    for seed in range(10):
+        env = PoseObservation(gym.make("SweepField-v0", layout_seed=seed, max_episode_steps=30_000))
+        res = run_episode(env, BAStar.for_config(env.unwrapped.config, seed=seed), seed=0)
+        assert res.terminated, seed
+        ratios.append(res.steps / res.lower_bound_steps)
+    assert np.mean(ratios) <= 2.0, ratios

@@ -141,7 +141,7 @@ class Plan:
     """Experiment 6: these learners train on the train split of rects for ``gen_budget`` env steps, with
     ``gen_seeds`` seeds; ``gen_fixed`` (fixed policies, planners) run with one seed. Each then runs one episode
     on ``gen_layouts`` layouts of the train split and of the test split of every family."""
-    gen_fixed: tuple[str, ...] = ("random_bounce", "ba_star", "ba_star_full", "spiral_stc")
+    gen_fixed: tuple[str, ...] = ("random_bounce", "ba_star", "spiral_stc")
     gen_seeds: int = 3
     gen_budget: int = 1_000_000
     gen_layouts: int = 20

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from baselines.planners import BAStar, BAStarFull, SpiralSTC
+from baselines.planners import BAStar, SpiralSTC
 from baselines.policies import Heuristic, RandomBounce, RandomPolicy
 
 
@@ -74,16 +74,9 @@ REGISTRY: dict[str, AgentEntry] = {
         AgentEntry("random_bounce", "fixed", lambda seed: RandomBounce(seed=seed), "forward, random turn at obstacles"),
         AgentEntry("random", "fixed", lambda seed: RandomPolicy(seed=seed), "uniform random actions"),
         # revision 1: backtracking past the fringe of the swept area; guessed obstacles a reading clears;
-        # Spiral-STC's backtracking to new trees and lattices
+        # Spiral-STC's backtracking to new trees and lattices. ba_star revision 2: robot-wide lanes by default
         AgentEntry(
-            "ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)", revision=1
-        ),
-        AgentEntry(
-            "ba_star_full",
-            "planner",
-            BAStarFull,
-            "on-line BA* with robot-wide lanes where they fit (lane_shift='full')",
-            revision=1,
+            "ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)", revision=2
         ),
         AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)", revision=1),
         AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),

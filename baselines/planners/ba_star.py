@@ -12,16 +12,16 @@ Here, on SweepField-v0's raster with its three actions:
   footprint would add at least ``min_gain`` of Delta S_max pixels to what the
   robot has swept (it knows its own footprints, and every pixel of a free
   footprint is working field).
-* A lane shift, north first then south as BA*'s direction priority, is one
-  axis step and one diagonal step (10 + 7 = 17 px for the default robot):
-  the widest shift whose lanes leave no unswept scallops between them when
-  the robot advances 10 px per step. ``lane_shift="full"`` makes it two axis
-  steps, the robot's width (20 px), where the sensors have read free the
+* A lane shift, north first then south as BA*'s direction priority, is two
+  axis steps, the robot's width (20 px), where the sensors have read free the
   cell one axis step beyond the new lane too (the new lane is not the last
-  before a wall): fewer lanes, scallops left between them. Next
-  to a wall a robot-wide lane leaves a sliver that only a bump per cell
-  sweeps, so the narrower shift is kept there. Where no two-step shift fits,
-  the axis step alone gives a half lane along a wall.
+  before a wall). Next to a wall a robot-wide lane leaves a sliver that only a
+  bump per cell sweeps, so there the shift is one axis step and one diagonal
+  step (10 + 7 = 17 px for the default robot): the widest whose lanes leave no
+  unswept scallops between them when the robot advances 10 px per step.
+  ``lane_shift="diagonal"`` takes that shift everywhere (more lanes, 13 %
+  more steps on the paper's field). Where no two-step shift fits, the axis
+  step alone gives a half lane along a wall.
 * Backtracking (:meth:`~baselines.planners.robot.Planner.backtrack`): the
   position next to the cells the robot has visited that is useful and
   cheapest to reach in steps, moves and rotations (BA* uses A* over its
@@ -44,18 +44,18 @@ class BAStar(Planner):
     Backtracking looks for the nearest fresh point first, and only when none is left in reach for the
     nearest one that adds ``lane_gain``: the scraps along obstacles come last.
 
-    ``lane_shift`` is how it moves to the next lane: ``"diagonal"`` (the default) an axis step then a diagonal
-    one, 17 px apart for the default robot; ``"full"`` two axis steps, 20 px (the robot's width), where the
-    cell one axis step beyond the new lane is read free too, else the diagonal shift. ``"full"`` needs fewer
-    steps on the paper's field and most families, but on 2 of 20 held-out floor plans it ran out of reachable
-    targets before 80 % (docs/baselines.md), so it is not the default.
+    ``lane_shift`` is how it moves to the next lane: ``"full"`` (the default) two axis steps, 20 px (the robot's
+    width), where the cell one axis step beyond the new lane is read free too, else an axis step then a diagonal
+    one, 17 px apart for the default robot; ``"diagonal"`` the latter everywhere. ``"full"`` needs fewer steps on
+    the paper's field (layout seeds 0-9) and on experiment 6's held-out rooms, corridors and clutter layouts,
+    more on its floor plans (docs/baselines.md).
     """
 
     name = "ba_star"
     LANE_SHIFTS = ("diagonal", "full")
 
     def __init__(
-        self, *args, lane_gain: float = 0.3, fresh_gain: float = 0.5, lane_shift: str = "diagonal", **kwargs
+        self, *args, lane_gain: float = 0.3, fresh_gain: float = 0.5, lane_shift: str = "full", **kwargs
     ) -> None:
         super().__init__(*args, **kwargs)
         for name, v in (("lane_gain", lane_gain), ("fresh_gain", fresh_gain)):
@@ -154,11 +154,3 @@ class BAStar(Planner):
                 return True
         return False
 
-
-class BAStarFull(BAStar):
-    """:class:`BAStar` with ``lane_shift="full"``: the registry's ``ba_star_full``."""
-
-    name = "ba_star_full"
-
-    def __init__(self, *args, lane_shift: str = "full", **kwargs) -> None:
-        super().__init__(*args, lane_shift=lane_shift, **kwargs)
