@@ -153,4 +153,3 @@ class BAStar(Planner):
             if self.useful(p1) and (yield from self.go(v)):  # a half lane: only the axis step fits
                 return True
         return False
-
