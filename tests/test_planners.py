@@ -113,6 +113,8 @@ def test_pose_observation_passes_the_pose_and_nothing_else():
 def test_planner_arguments_are_checked():
     with pytest.raises(ValueError, match="lane_gain must be in \\(0, 1\\]"):
         BAStar(lane_gain=0)
+    with pytest.raises(ValueError, match="min_gain must be in \\(0, 1\\], got 1.5"):
+        SpiralSTC(min_gain=1.5)
 
 
 def test_full_width_lane_shifts_need_fewer_steps_on_the_papers_field():
@@ -188,3 +190,13 @@ def test_ba_star_needs_at_most_twice_the_lower_bound_on_the_papers_fields():
         assert res.terminated, seed
         ratios.append(res.steps / res.lower_bound_steps)
     assert np.mean(ratios) <= 2.0, ratios
+
+
+def test_backtracks_count_the_episodes_own():
+    env = PoseObservation(gym.make("SweepField-v0", layout_seed=0, max_episode_steps=30_000))
+    policy = BAStar.for_config(env.unwrapped.config, seed=0)
+    counts = []
+    for _ in range(2):
+        run_episode(env, policy, seed=0)
+        counts.append(policy.backtracks)
+    assert counts[0] == counts[1] > 0, counts

@@ -94,6 +94,18 @@ def test_plan_checks_the_deep_budget_fields_and_old_quick_folders_keep_their_pla
     assert Plan.load(tmp_path / "plan.json") == QUICK and QUICK.deep_long_agents == ()
 
 
+def test_experiment_6_gives_sb3_learners_their_own_seed_count():
+    from baselines.experiments.plan import generalize_runs
+
+    plan = Plan(gen_learners=("lcrs", "ppo", "dqn", "ppo_vector"), gen_fixed=("ba_star",), gen_seeds=3)
+    seeds = {}
+    for spec in generalize_runs(plan):
+        seeds.setdefault(spec.agent, []).append(spec.trial)
+    assert seeds == {"lcrs": [0, 1, 2], "ppo": [0], "dqn": [0], "ppo_vector": [0, 1, 2], "ba_star": [0]}
+    with pytest.raises(ValueError, match="gen_sb3_seeds must be >= 1, got 0"):
+        Plan(gen_sb3_seeds=0)
+
+
 def test_spearman():
     assert spearman([0, 1, 2, 3], [10, 8, 5, 1]) == pytest.approx(-1.0)
     assert spearman([0, 1, 2, 3], [1, 2, 2, 3]) == pytest.approx(0.9486833)

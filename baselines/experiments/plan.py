@@ -139,10 +139,14 @@ class Plan:
     noise_sensor: tuple[float, ...] = (5.0,)
     gen_learners: tuple[str, ...] = ("lcrs", "sarsa_s", "ppo", "dqn", "ppo_vector")
     """Experiment 6: these learners train on the train split of rects for ``gen_budget`` env steps, with
-    ``gen_seeds`` seeds; ``gen_fixed`` (fixed policies, planners) run with one seed. Each then runs one episode
-    on ``gen_layouts`` layouts of the train split and of the test split of every family."""
+    ``gen_seeds`` seeds (SB3's, ``gen_sb3_seeds``); ``gen_fixed`` (fixed policies, planners) run with one seed.
+    Each then runs one episode on ``gen_layouts`` layouts of the train split and of the test split of every
+    family."""
     gen_fixed: tuple[str, ...] = ("random_bounce", "ba_star", "spiral_stc")
     gen_seeds: int = 3
+    gen_sb3_seeds: int = 1
+    """SB3's PPO and DQN take 1672 s and 1047 s a run on 2 cores (most of it training and stepping one env at a
+    time); three seeds of each would take the stage past its hour."""
     gen_budget: int = 1_000_000
     gen_layouts: int = 20
     """Evaluation layouts per split and family (of the 100 test seeds): 20 keep the stage within its hour."""
@@ -154,6 +158,9 @@ class Plan:
                 raise ValueError(f"deep_long_agents: {a!r} is not a deep learner (a 'sb3' or 'vector' agent)")
         for f in self.deep_long_factors:
             check_budget_factor("deep_long_factors", f)
+        for name in ("gen_seeds", "gen_sb3_seeds", "gen_layouts"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
 
     @property
     def window(self) -> tuple[int, int]:
@@ -338,8 +345,9 @@ def generalize_spec(plan: Plan, agent: str, seed: int) -> RunSpec:
 
 
 def generalize_runs(plan: Plan) -> list[RunSpec]:
-    """Experiment 6's runs: every learner with each seed, every fixed policy and planner with seed 0."""
-    return [generalize_spec(plan, a, s) for a in plan.gen_learners for s in range(plan.gen_seeds)] + [
+    """Experiment 6's runs: every learner with each of its seeds, every fixed policy and planner with seed 0."""
+    seeds = {a: plan.gen_sb3_seeds if entry(a).kind == "sb3" else plan.gen_seeds for a in plan.gen_learners}
+    return [generalize_spec(plan, a, s) for a in plan.gen_learners for s in range(seeds[a])] + [
         generalize_spec(plan, a, 0) for a in plan.gen_fixed
     ]
 

@@ -704,18 +704,24 @@ def experiment6(ctx: Context) -> list[str]:
     save_figure(fig, ctx.figs / "exp6_transfer.png")
     learners = [a for a in plan.gen_learners if a in agents]
     secs = {a: float(np.mean([r.seconds for r in recs if r.agent == a])) for a in agents}
+    total = sum(r.seconds for r in recs)
+    sb3 = [a for a in learners if REGISTRY[a].kind == "sb3"]
+    few = plan.gen_sb3_seeds != plan.gen_seeds and sb3
+    sb3_seeds = f" ({' and '.join(sb3)}: {plan.gen_sb3_seeds})" if few else ""
+    fewer = f", and {plan.gen_sb3_seeds} seed{'s' if plan.gen_sb3_seeds > 1 else ''} of SB3's learners," if few else ""
     md = [
         "## Experiment 6: generalization to held-out layouts and other map families",
         "",
         f"Each learner ({', '.join(learners)}) trains on the train split of `rects` (a new layout each episode) "
-        f"for {plan.gen_budget:,} env steps, {plan.gen_seeds} seeds; the fixed policies and planners "
+        f"for {plan.gen_budget:,} env steps, {plan.gen_seeds} seeds{sb3_seeds}; the fixed policies and planners "
         f"({', '.join(a for a in plan.gen_fixed if a in agents)}) do not train and run with one seed. The frozen "
         f"agent then runs one episode on each of {plan.gen_layouts} layouts of the train split of `rects` "
         f"(layout seeds 0-{plan.gen_layouts - 1}: the training distribution) and on the first {plan.gen_layouts} "
         f"of `sweep_env.TEST_LAYOUT_SEEDS` in each family, cut at {plan.gen_max_steps:,} steps (a cut episode "
-        "counts with those steps). The full test split has 100 layouts; the plan takes "
-        f"{plan.gen_layouts} to keep the stage within its hour on 2 cores. T80 / lower bound is the mean over "
-        "test episodes of the steps over that layout's zero-overlap lower bound.",
+        f"counts with those steps). The full test split has 100 layouts; the plan takes {plan.gen_layouts}{fewer} "
+        f"to keep the stage within its hour on 2 cores: its runs' own wall times sum to {total:,.0f} s, "
+        f"{total / 120:.0f} min on 2 workers. T80 / lower bound is the mean over test episodes of the steps over "
+        "that layout's zero-overlap lower bound.",
         "",
         "![transfer](figures/exp6_transfer.png)",
         "",

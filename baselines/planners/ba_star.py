@@ -58,14 +58,11 @@ class BAStar(Planner):
         self, *args, lane_gain: float = 0.3, fresh_gain: float = 0.5, lane_shift: str = "full", **kwargs
     ) -> None:
         super().__init__(*args, **kwargs)
-        for name, v in (("lane_gain", lane_gain), ("fresh_gain", fresh_gain)):
-            if not 0.0 < v <= 1.0:
-                raise ValueError(f"{name} must be in (0, 1], got {v!r}")
         if lane_shift not in self.LANE_SHIFTS:
             raise ValueError(f"lane_shift must be one of {', '.join(map(repr, self.LANE_SHIFTS))}, got {lane_shift!r}")
         self.lane_shift = lane_shift
-        self.lane_gain = max(1, round(lane_gain * self.gain_max))
-        self.fresh_gain = max(1, round(fresh_gain * len(self._fp_x)))
+        self.lane_gain = self.pixels("lane_gain", lane_gain, self.gain_max)
+        self.fresh_gain = self.pixels("fresh_gain", fresh_gain, len(self._fp_x))
         self.backtracks = 0
         self._order = {
             h: (h, (h + 1) % 8, (h - 1) % 8, (h + 2) % 8, (h - 2) % 8, (h + 3) % 8, (h - 3) % 8, (h + 4) % 8)
@@ -76,6 +73,7 @@ class BAStar(Planner):
         return super().useful(c, self.lane_gain if gain is None else gain)
 
     def plan(self) -> Actions:
+        self.backtracks = 0  # per episode, as Spiral-STC's
         while True:
             yield from self.boustrophedon(self.lane_axis())
             # Where a new boustrophedon would sweep a region, first; then any fresh point; then the scraps;

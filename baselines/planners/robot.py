@@ -263,6 +263,12 @@ class Planner:
             frontier = nxt
         return None
 
+    def pixels(self, name: str, fraction: float, of: int) -> int:
+        """A gain threshold: ``fraction`` (the keyword ``name``, in (0, 1]) of ``of`` pixels, at least one."""
+        if not 0.0 < fraction <= 1.0:
+            raise ValueError(f"{name} must be in (0, 1], got {fraction!r}")
+        return max(1, round(fraction * of))
+
     def useful(self, c: Cell, gain: int) -> bool:
         """Whether ``c`` is not known blocked and its footprint would add at least ``gain`` swept pixels."""
         return self.status(c) >= 0 and self.gain(c) >= gain

@@ -42,15 +42,20 @@ ARRIVE = {0: 0, 2: 1, 4: 2, 6: 3}
 
 
 class SpiralSTC(Planner):
-    """On-line Spiral-STC coverage on mega-cells of the robot's width. See the module docstring."""
+    """On-line Spiral-STC coverage on mega-cells of the robot's width. See the module docstring.
+
+    ``min_gain`` is the fraction of Delta S_max a subcell must add to be worth a visit, ``fresh_gain`` the
+    fraction of the footprint a position must add to be first choice for a new lattice, before one that adds
+    ``min_gain`` (BA*'s ``lane_gain`` and ``fresh_gain``).
+    """
 
     name = "spiral_stc"
 
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args, min_gain: float = 0.3, fresh_gain: float = 0.5, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.sub = self.moves[0][0]  # a subcell: one axis step
-        self.min_gain = max(1, round(0.3 * self.gain_max))  # what a subcell must add to be worth a visit
-        self.fresh_gain = max(1, round(0.5 * len(self._fp_x)))
+        self.min_gain = self.pixels("min_gain", min_gain, self.gain_max)
+        self.fresh_gain = self.pixels("fresh_gain", fresh_gain, len(self._fp_x))
         self.anchor: Cell = (0, 0)  # the pixel of subcell (0, 0): where the lattice's first tree began
         self.backtracks = 0
 
