@@ -287,6 +287,15 @@ RANDOM_LAYOUT_KEYWORDS = ("field_size", "n_obstacles", "obstacle_size", "layout_
 """The keywords of random layouts, which a custom ``layout`` replaces."""
 
 
+MAKE_KEYWORDS = frozenset({"max_episode_steps"})
+"""Keywords of ``gym.make`` itself, not of the env: a keyword list passed to both holds them."""
+
+
+def env_keywords(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``kwargs`` without :data:`MAKE_KEYWORDS`: what the env (SweepConfig) takes."""
+    return {k: v for k, v in kwargs.items() if k not in MAKE_KEYWORDS}
+
+
 def config_from(kwargs: dict[str, Any]) -> SweepConfig:
     """The SweepConfig of an env's keywords. ``preset``, set by a preset id (:data:`sweep_env.PRESETS`), holds the
     keywords the preset gave: a custom ``layout`` replaces its random-layout ones (those still at the preset's
