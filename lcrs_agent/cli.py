@@ -51,7 +51,7 @@ def check_env_args(kwargs: dict[str, Any], flag: str = "--env-arg") -> dict[str,
     """``flag``'s keywords checked before anything runs: SweepConfig's checks, ``max_episode_steps`` an integer
     >= 1, and every value one that JSON can save (runs save their keywords)."""
     import sweep_env
-    from sweep_env.config import check_int, env_keywords
+    from sweep_env.config import check_int, config_keywords
 
     try:
         json.dumps(kwargs)
@@ -60,7 +60,7 @@ def check_env_args(kwargs: dict[str, Any], flag: str = "--env-arg") -> dict[str,
     try:
         if kwargs.get("max_episode_steps") is not None:
             check_int("max_episode_steps", kwargs["max_episode_steps"], 1, 10**12)
-        sweep_env.SweepConfig(**env_keywords(kwargs))
+        sweep_env.SweepConfig(**config_keywords(kwargs))
     except (TypeError, ValueError) as err:
         raise SystemExit(f"error: {flag}: {err}") from None
     return kwargs

@@ -275,7 +275,16 @@ class SweepConfig:
         return self.motion_noise != (0.0, 0.0)
 
 
-ENV_KEYWORDS: tuple[str, ...] = (*(f.name for f in fields(SweepConfig) if f.init), "max_episode_steps")
+MAKE_KEYWORDS = frozenset({"max_episode_steps"})
+"""Keywords of ``gym.make`` itself, not of the env: a keyword list passed to both holds them."""
+
+
+def config_keywords(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``kwargs`` without :data:`MAKE_KEYWORDS`, gym.make's own keywords."""
+    return {k: v for k, v in kwargs.items() if k not in MAKE_KEYWORDS}
+
+
+ENV_KEYWORDS: tuple[str, ...] = (*(f.name for f in fields(SweepConfig) if f.init), *sorted(MAKE_KEYWORDS))
 """Every keyword ``gym.make("SweepField-v0", ...)`` takes: the SweepConfig fields and the time limit."""
 
 
@@ -285,15 +294,6 @@ def _config(kwargs: dict[str, Any]) -> SweepConfig:
 
 RANDOM_LAYOUT_KEYWORDS = ("field_size", "n_obstacles", "obstacle_size", "layout_family")
 """The keywords of random layouts, which a custom ``layout`` replaces."""
-
-
-MAKE_KEYWORDS = frozenset({"max_episode_steps"})
-"""Keywords of ``gym.make`` itself, not of the env: a keyword list passed to both holds them."""
-
-
-def env_keywords(kwargs: dict[str, Any]) -> dict[str, Any]:
-    """``kwargs`` without :data:`MAKE_KEYWORDS`: what the env (SweepConfig) takes."""
-    return {k: v for k, v in kwargs.items() if k not in MAKE_KEYWORDS}
 
 
 def config_from(kwargs: dict[str, Any]) -> SweepConfig:

@@ -92,6 +92,13 @@ def test_plan_checks_the_deep_budget_fields_and_old_quick_folders_keep_their_pla
     old = {k: v for k, v in QUICK.to_dict().items() if not k.startswith("deep_long")}
     (tmp_path / "plan.json").write_text(json.dumps(old))
     assert Plan.load(tmp_path / "plan.json") == QUICK and QUICK.deep_long_agents == ()
+    # A full folder from before gen_sb3_seeds keeps the seeds its SB3 runs had.
+    old = {k: v for k, v in Plan().to_dict().items() if k != "gen_sb3_seeds"}
+    (tmp_path / "plan.json").write_text(json.dumps(old))
+    assert Plan.load(tmp_path / "plan.json").gen_sb3_seeds == 3
+    (tmp_path / "plan.json").write_text(json.dumps({**old, "gen_fixed": ["ba_star_full"]}))
+    with pytest.raises(ValueError, match="is not a plan this version can run: gen_fixed: unknown agent 'ba_star_full'"):
+        Plan.load(tmp_path / "plan.json")
 
 
 def test_experiment_6_gives_sb3_learners_their_own_seed_count():

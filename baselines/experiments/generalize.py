@@ -99,9 +99,9 @@ def run_generalize(agent: str, seed: int, env_kwargs: dict[str, Any], settings: 
         results = policy.learn(gen.budget)
         budget = policy.num_timesteps
     elif spec.kind == "planner":
-        from sweep_env.config import config_from, env_keywords
+        from sweep_env.config import config_from, config_keywords
 
-        policy = spec.target.for_config(config_from(env_keywords(kwargs)), seed=seed)
+        policy = spec.target.for_config(config_from(config_keywords(kwargs)), seed=seed)
     else:
         policy = spec.target(seed)
     eval_seed = seed + EVAL_SEED_OFFSET

@@ -18,7 +18,7 @@ import numpy as np
 
 from baselines.experiments.jobs import RunSpec, check_budget_factor
 from baselines.experiments.protocol import TrialRecord
-from baselines.experiments.registry import entry
+from baselines.experiments.registry import REGISTRY, entry
 from sweep_env.files import read_json
 
 # The paper's own numbers (NOTES.md).
@@ -153,6 +153,10 @@ class Plan:
     gen_max_steps: int = 20_000
 
     def __post_init__(self) -> None:
+        for name in ("multi_agents", "adaptive_agents", "noise_agents", "gen_learners", "gen_fixed"):
+            for a in getattr(self, name):
+                if a not in REGISTRY:
+                    raise ValueError(f"{name}: unknown agent {a!r}; choose from {', '.join(REGISTRY)}")
         for a in self.deep_long_agents:
             if not entry(a).learns_on_budget:
                 raise ValueError(f"deep_long_agents: {a!r} is not a deep learner (a 'sb3' or 'vector' agent)")
@@ -188,9 +192,15 @@ class Plan:
             )
             if not ok or isinstance(v, bool):
                 raise ValueError(f"{path} is not a valid reproduction plan ({k}={v!r}): {remedy}")
-        # Fields added since the folder was started take the defaults of the plan it was started with.
+        # Fields added since the folder was started take the defaults of the plan it was started with, or the
+        # value that its runs had: before gen_sb3_seeds, SB3's learners had gen_seeds.
         base = {"quick": QUICK}.get(data.get("name"), defaults).to_dict()
-        return cls.from_dict({**base, **data})
+        if "gen_sb3_seeds" not in data:
+            data = {**data, "gen_sb3_seeds": data.get("gen_seeds", base["gen_seeds"])}
+        try:
+            return cls.from_dict({**base, **data})
+        except ValueError as err:  # e.g. an agent this version no longer has
+            raise ValueError(f"{path} is not a plan this version can run: {err}") from None
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Plan:

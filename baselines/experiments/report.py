@@ -706,9 +706,10 @@ def experiment6(ctx: Context) -> list[str]:
     secs = {a: float(np.mean([r.seconds for r in recs if r.agent == a])) for a in agents}
     total = sum(r.seconds for r in recs)
     sb3 = [a for a in learners if REGISTRY[a].kind == "sb3"]
-    few = plan.gen_sb3_seeds != plan.gen_seeds and sb3
-    sb3_seeds = f" ({' and '.join(sb3)}: {plan.gen_sb3_seeds})" if few else ""
-    fewer = f", and {plan.gen_sb3_seeds} seed{'s' if plan.gen_sb3_seeds > 1 else ''} of SB3's learners," if few else ""
+    n = plan.gen_sb3_seeds
+    sb3_seeds = (
+        f" ({', '.join(sb3)}, the slowest: {n} seed{'s' if n > 1 else ''})" if sb3 and n != plan.gen_seeds else ""
+    )
     md = [
         "## Experiment 6: generalization to held-out layouts and other map families",
         "",
@@ -718,10 +719,10 @@ def experiment6(ctx: Context) -> list[str]:
         f"agent then runs one episode on each of {plan.gen_layouts} layouts of the train split of `rects` "
         f"(layout seeds 0-{plan.gen_layouts - 1}: the training distribution) and on the first {plan.gen_layouts} "
         f"of `sweep_env.TEST_LAYOUT_SEEDS` in each family, cut at {plan.gen_max_steps:,} steps (a cut episode "
-        f"counts with those steps). The full test split has 100 layouts; the plan takes {plan.gen_layouts}{fewer} "
-        f"to keep the stage within its hour on 2 cores: its runs' own wall times sum to {total:,.0f} s, "
-        f"{total / 120:.0f} min on 2 workers. T80 / lower bound is the mean over test episodes of the steps over "
-        "that layout's zero-overlap lower bound.",
+        f"counts with those steps). The full test split has 100 layouts; the plan takes {plan.gen_layouts} layouts "
+        "and the seeds above to keep the stage near its hour on 2 cores: its runs' own wall times sum to "
+        f"{total:,.0f} s, at best {total / 120:.0f} min on 2 workers. T80 / lower bound is the mean over test "
+        "episodes of the steps over that layout's zero-overlap lower bound.",
         "",
         "![transfer](figures/exp6_transfer.png)",
         "",

@@ -9,7 +9,7 @@ Here, on SweepField-v0's raster with its three actions:
 
 * Lanes run east-west; the robot moves along a lane one forward step at a
   time while the position ahead is *useful*: not known blocked, and its
-  footprint would add at least ``min_gain`` of Delta S_max pixels to what the
+  footprint would add at least ``lane_gain`` of Delta S_max pixels to what the
   robot has swept (it knows its own footprints, and every pixel of a free
   footprint is working field).
 * A lane shift, north first then south as BA*'s direction priority, is two
@@ -47,8 +47,8 @@ class BAStar(Planner):
     ``lane_shift`` is how it moves to the next lane: ``"full"`` (the default) two axis steps, 20 px (the robot's
     width), where the cell one axis step beyond the new lane is read free too, else an axis step then a diagonal
     one, 17 px apart for the default robot; ``"diagonal"`` the latter everywhere. ``"full"`` needs fewer steps on
-    the paper's field (layout seeds 0-9) and on experiment 6's held-out rooms, corridors and clutter layouts,
-    more on its floor plans (docs/baselines.md).
+    the paper's field (layout seeds 0-9: 1.98 x the lower bound against 2.24) and on most other sets of
+    layouts, not all (docs/baselines.md).
     """
 
     name = "ba_star"
@@ -61,8 +61,8 @@ class BAStar(Planner):
         if lane_shift not in self.LANE_SHIFTS:
             raise ValueError(f"lane_shift must be one of {', '.join(map(repr, self.LANE_SHIFTS))}, got {lane_shift!r}")
         self.lane_shift = lane_shift
-        self.lane_gain = self.pixels("lane_gain", lane_gain, self.gain_max)
-        self.fresh_gain = self.pixels("fresh_gain", fresh_gain, len(self._fp_x))
+        self.lane_gain = self.gain_threshold("lane_gain", lane_gain, self.gain_max)
+        self.fresh_gain = self.gain_threshold("fresh_gain", fresh_gain, len(self._fp_x))
         self.backtracks = 0
         self._order = {
             h: (h, (h + 1) % 8, (h - 1) % 8, (h + 2) % 8, (h - 2) % 8, (h + 3) % 8, (h - 3) % 8, (h + 4) % 8)

@@ -263,7 +263,8 @@ class Planner:
             frontier = nxt
         return None
 
-    def pixels(self, name: str, fraction: float, of: int) -> int:
+    @staticmethod
+    def gain_threshold(name: str, fraction: float, of: int) -> int:
         """A gain threshold: ``fraction`` (the keyword ``name``, in (0, 1]) of ``of`` pixels, at least one."""
         if not 0.0 < fraction <= 1.0:
             raise ValueError(f"{name} must be in (0, 1], got {fraction!r}")

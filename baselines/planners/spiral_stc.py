@@ -54,8 +54,8 @@ class SpiralSTC(Planner):
     def __init__(self, *args, min_gain: float = 0.3, fresh_gain: float = 0.5, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.sub = self.moves[0][0]  # a subcell: one axis step
-        self.min_gain = self.pixels("min_gain", min_gain, self.gain_max)
-        self.fresh_gain = self.pixels("fresh_gain", fresh_gain, len(self._fp_x))
+        self.min_gain = self.gain_threshold("min_gain", min_gain, self.gain_max)
+        self.fresh_gain = self.gain_threshold("fresh_gain", fresh_gain, len(self._fp_x))
         self.anchor: Cell = (0, 0)  # the pixel of subcell (0, 0): where the lattice's first tree began
         self.backtracks = 0
 
