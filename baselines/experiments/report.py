@@ -707,9 +707,8 @@ def experiment6(ctx: Context) -> list[str]:
     total = sum(r.seconds for r in recs)
     sb3 = [a for a in learners if REGISTRY[a].kind == "sb3"]
     n = plan.gen_sb3_seeds
-    sb3_seeds = (
-        f" ({', '.join(sb3)}, the slowest: {n} seed{'s' if n > 1 else ''})" if sb3 and n != plan.gen_seeds else ""
-    )
+    slow = " and ".join(filter(None, (", ".join(sb3[:-1]), sb3[-1]))) if sb3 else ""
+    sb3_seeds = f" ({n} for {slow}, the slowest)" if sb3 and n != plan.gen_seeds else ""
     md = [
         "## Experiment 6: generalization to held-out layouts and other map families",
         "",
