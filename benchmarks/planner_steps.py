@@ -58,12 +58,13 @@ def main() -> None:
             res = run_episode(env, policy, seed=0)
             env.close()
             backtracks = policy.backtracks
-            row = (res.steps / res.lower_bound_steps, res.forward, res.rotations, res.blocked, res.overlap, backtracks)
+            overlap = float("nan") if res.overlap is None else res.overlap  # None: no forward move
+            row = (res.steps / res.lower_bound_steps, res.forward, res.rotations, res.blocked, overlap, backtracks)
             done += res.terminated
             rows.append(row)
             print(
                 f"{name}: {seed:4d} {res.steps:5d} {row[0]:7.2f} {res.forward:8d} {res.rotations:10d} "
-                f"{res.blocked:8d} {res.overlap:8.2f} {backtracks:11.0f}  {res.terminated}"
+                f"{res.blocked:8d} {overlap:8.2f} {backtracks:11.0f}  {res.terminated}"
             )
         m = np.mean(np.array(rows, dtype=float), axis=0)
         print(

@@ -238,18 +238,24 @@ def euler4(free: np.ndarray) -> int:
     return (q1 - q3 + 2 * qd) // 4
 
 
-def lattice_reach(free: np.ndarray, seed: tuple[int, int], shifts: list[tuple[int, int]]) -> np.ndarray:
-    """Cells reachable from ``seed`` by repeated cell ``shifts`` through ``free`` cells."""
+def lattice_reach(
+    free: np.ndarray,
+    seed: tuple[int, int],
+    shifts: list[tuple[int, int]],
+    allowed: list[np.ndarray] | None = None,
+) -> np.ndarray:
+    """Cells reachable from ``seed`` by repeated cell ``shifts`` through ``free`` cells; with ``allowed`` (one
+    mask per shift), shift k only from the cells where ``allowed[k]`` holds (the move itself is clear)."""
     reached = np.zeros_like(free)
     reached[seed] = True
     frontier = reached.copy()
     h, w = free.shape
     while frontier.any():
         grown = np.zeros_like(free)
-        for dx, dy in shifts:
+        for k, (dx, dy) in enumerate(shifts):
             ys, yd = (slice(0, h - dy), slice(dy, h)) if dy >= 0 else (slice(-dy, h), slice(0, h + dy))
             xs, xd = (slice(0, w - dx), slice(dx, w)) if dx >= 0 else (slice(-dx, w), slice(0, w + dx))
-            grown[yd, xd] |= frontier[ys, xs]
+            grown[yd, xd] |= frontier[ys, xs] if allowed is None else frontier[ys, xs] & allowed[k][ys, xs]
         frontier = grown & free & ~reached
         reached |= frontier
     return reached

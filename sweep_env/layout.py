@@ -234,22 +234,34 @@ class Layout:
         """Flat index of padded cell (row, col)."""
         return row * self.stride + col
 
+    def _clear_moves(self, moves: tuple[tuple[int, int], ...]) -> list[np.ndarray]:
+        """Per heading, the cells from which its noise-free move is clear: the dynamics' rule (the band reading
+        exceeds the move's cell steps), so thin obstacles between two free end points block it too."""
+        band = self.band_steps.reshape(8, *self.shape)
+        return [band[h] > max(abs(dx), abs(dy)) for h, (dx, dy) in enumerate(moves)]
+
     def _axis_lattice_area(self, step: int) -> int:
         """Working cells swept by the footprints at the cells reachable with axis moves alone.
 
         A lower bound on what the robot can sweep (the diagonal moves reach more),
-        cheap: a flood fill on the coarse grid of the start's axis lattice.
+        cheap: a search on the coarse grid of the start's axis lattice.
         """
         sy, sx = self.start[0] % step, self.start[1] % step
-        coarse = np.pad(self.reach[sy::step, sx::step], 1)  # flood_fill wants a False border
-        seed = ((self.start[0] - sy) // step + 1, (self.start[1] - sx) // step + 1)
-        points = geometry.flood_fill(coarse, seed)[1:-1, 1:-1]
+        moves = geometry.lattice_moves(step)
+        axis = [h for h, (dx, dy) in enumerate(moves) if not (dx and dy)]
+        band = self.band_steps.reshape(8, *self.shape)[:, sy::step, sx::step]
+        clear = [band[h] > step for h in axis]  # the move rule of _clear_moves, at the lattice's points only
+        coarse = self.reach[sy::step, sx::step]
+        seed = ((self.start[0] - sy) // step, (self.start[1] - sx) // step)
+        shifts = [(int(np.sign(moves[h][0])), int(np.sign(moves[h][1]))) for h in axis]
+        points = geometry.lattice_reach(coarse, seed, shifts, clear)
         swept = geometry.dilate_grid(points, (sy, sx), step, self.shape, self.radius)
         return int(np.count_nonzero(swept & self.working))
 
     def lattice_area(self, moves: tuple[tuple[int, int], ...]) -> int:
-        """Working cells swept by the footprints at every cell the noise-free moves can reach (exact, slow)."""
-        lattice = geometry.lattice_reach(self.reach, self.start, sorted(set(moves)))
+        """Working cells swept by the footprints at every cell the noise-free moves (one per heading) reach
+        (exact, slow)."""
+        lattice = geometry.lattice_reach(self.reach, self.start, list(moves), self._clear_moves(moves))
         return int(np.count_nonzero(geometry.dilate(lattice, self.radius) & self.working))
 
     def check_goal(self, cfg: SweepConfig) -> None:

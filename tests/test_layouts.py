@@ -8,7 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import data_equivalence
 
 import sweep_env
-from sweep_env import TEST_LAYOUT_SEEDS, SweepFieldEnv
+from sweep_env import TEST_LAYOUT_SEEDS, SweepFieldEnv, geometry
 from sweep_env.config import TRAIN_SEEDS
 from sweep_env.layout import CUSTOM_LAYOUT, LAYOUT_CACHE, _LayoutCache, seeded_layout
 from sweep_env.vector import SweepFieldVectorEnv
@@ -148,6 +148,28 @@ def test_each_family_is_seeded_reachable_and_in_the_working_range_of_rects(famil
         assert lay.cfree[lay.start] and 0.6 <= lay.working_area / fs**2 <= 0.95  # rects: 0.72-0.89
         grids.append(lay.obstacles)
     assert len({g.tobytes() for g in grids}) >= len(seeds) - 2  # seeds give different layouts
+
+
+def test_the_goal_check_moves_as_the_robot_does():
+    # Held-out clutter layout 41's first draw put chair legs between the start's free neighbours: every move
+    # from the start was blocked, while the end points of each move were free. The check now takes the
+    # dynamics' move rule, so that draw is refused and the seed gives a layout the robot can sweep.
+    from sweep_env.families import family_obstacles
+    from sweep_env.layout import Layout, LayoutError
+
+    cfg = sweep_env.SweepConfig(layout_family="clutter")
+    first = Layout(family_obstacles(cfg, np.random.default_rng(TEST_LAYOUT_SEEDS[41])), cfg)
+    ends_free = geometry.lattice_reach(first.reach, first.start, list(geometry.lattice_moves(cfg.step_length)))
+    assert ends_free.sum() > 1000  # the end points alone reach far
+    with pytest.raises(LayoutError, match="out of reach"):
+        first.check_goal(cfg)
+    env = SweepFieldEnv(layout_seed=TEST_LAYOUT_SEEDS[41], layout_family="clutter")
+    env.reset(seed=0)
+    moved = 0
+    for _ in range(8):  # a forward move along each heading, turning left between them
+        moved += not env.step(0)[4]["collided"]
+        env.step(1)
+    assert moved > 0
 
 
 @pytest.mark.parametrize("family", FAMILIES)
