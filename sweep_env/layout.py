@@ -234,10 +234,13 @@ class Layout:
         """Flat index of padded cell (row, col)."""
         return row * self.stride + col
 
-    def _clear_moves(self, moves: tuple[tuple[int, int], ...]) -> list[np.ndarray]:
-        """Per heading, the cells from which its noise-free move is clear: the dynamics' rule (the band reading
-        exceeds the move's cell steps), so thin obstacles between two free end points block it too."""
-        band = self.band_steps.reshape(8, *self.shape)
+    def _clear_moves(
+        self, moves: tuple[tuple[int, int], ...], step: int = 1, at: tuple[int, int] = (0, 0)
+    ) -> list[np.ndarray]:
+        """Per heading, the cells (of the grid ``step`` apart from ``at``) from which its noise-free move is clear:
+        the dynamics' rule (the band reading exceeds the move's cell steps), so thin obstacles between two free
+        end points block it too."""
+        band = self.band_steps.reshape(8, *self.shape)[:, at[0] :: step, at[1] :: step]
         return [band[h] > max(abs(dx), abs(dy)) for h, (dx, dy) in enumerate(moves)]
 
     def _axis_lattice_area(self, step: int) -> int:
@@ -249,12 +252,11 @@ class Layout:
         sy, sx = self.start[0] % step, self.start[1] % step
         moves = geometry.lattice_moves(step)
         axis = [h for h, (dx, dy) in enumerate(moves) if not (dx and dy)]
-        band = self.band_steps.reshape(8, *self.shape)[:, sy::step, sx::step]
-        clear = [band[h] > step for h in axis]  # the move rule of _clear_moves, at the lattice's points only
+        clear = self._clear_moves(moves, step, (sy, sx))
         coarse = self.reach[sy::step, sx::step]
         seed = ((self.start[0] - sy) // step, (self.start[1] - sx) // step)
         shifts = [(int(np.sign(moves[h][0])), int(np.sign(moves[h][1]))) for h in axis]
-        points = geometry.lattice_reach(coarse, seed, shifts, clear)
+        points = geometry.lattice_reach(coarse, seed, shifts, [clear[h] for h in axis])
         swept = geometry.dilate_grid(points, (sy, sx), step, self.shape, self.radius)
         return int(np.count_nonzero(swept & self.working))
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from baselines.experiments.jobs import RunSpec, check_budget_factor
 from baselines.experiments.protocol import TrialRecord
-from baselines.experiments.registry import REGISTRY, entry
+from baselines.experiments.registry import entry
 from sweep_env.files import read_json
 
 # The paper's own numbers (NOTES.md).
@@ -155,8 +155,10 @@ class Plan:
     def __post_init__(self) -> None:
         for name in ("multi_agents", "adaptive_agents", "noise_agents", "gen_learners", "gen_fixed"):
             for a in getattr(self, name):
-                if a not in REGISTRY:
-                    raise ValueError(f"{name}: unknown agent {a!r}; choose from {', '.join(REGISTRY)}")
+                try:
+                    entry(a)
+                except ValueError as err:
+                    raise ValueError(f"{name}: {err}") from None
         for a in self.deep_long_agents:
             if not entry(a).learns_on_budget:
                 raise ValueError(f"deep_long_agents: {a!r} is not a deep learner (a 'sb3' or 'vector' agent)")
@@ -165,6 +167,10 @@ class Plan:
         for name in ("gen_seeds", "gen_sb3_seeds", "gen_layouts"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+
+    def gen_seeds_of(self, agent: str) -> int:
+        """Experiment 6's seeds of learner ``agent``: ``gen_sb3_seeds`` for SB3's, else ``gen_seeds``."""
+        return self.gen_sb3_seeds if entry(agent).kind == "sb3" else self.gen_seeds
 
     @property
     def window(self) -> tuple[int, int]:
@@ -356,8 +362,7 @@ def generalize_spec(plan: Plan, agent: str, seed: int) -> RunSpec:
 
 def generalize_runs(plan: Plan) -> list[RunSpec]:
     """Experiment 6's runs: every learner with each of its seeds, every fixed policy and planner with seed 0."""
-    seeds = {a: plan.gen_sb3_seeds if entry(a).kind == "sb3" else plan.gen_seeds for a in plan.gen_learners}
-    return [generalize_spec(plan, a, s) for a in plan.gen_learners for s in range(seeds[a])] + [
+    return [generalize_spec(plan, a, s) for a in plan.gen_learners for s in range(plan.gen_seeds_of(a))] + [
         generalize_spec(plan, a, 0) for a in plan.gen_fixed
     ]
 

@@ -705,10 +705,9 @@ def experiment6(ctx: Context) -> list[str]:
     learners = [a for a in plan.gen_learners if a in agents]
     secs = {a: float(np.mean([r.seconds for r in recs if r.agent == a])) for a in agents}
     total = sum(r.seconds for r in recs)
-    sb3 = [a for a in learners if REGISTRY[a].kind == "sb3"]
-    n = plan.gen_sb3_seeds
-    slow = " and ".join(filter(None, (", ".join(sb3[:-1]), sb3[-1]))) if sb3 else ""
-    sb3_seeds = f" ({n} for {slow}, the slowest)" if sb3 and n != plan.gen_seeds else ""
+    fewer = [a for a in learners if plan.gen_seeds_of(a) != plan.gen_seeds]  # SB3's, when gen_sb3_seeds differs
+    slow = " and ".join(filter(None, (", ".join(fewer[:-1]), fewer[-1]))) if fewer else ""
+    sb3_seeds = f" ({plan.gen_sb3_seeds} for {slow}, the slowest)" if fewer else ""
     md = [
         "## Experiment 6: generalization to held-out layouts and other map families",
         "",
