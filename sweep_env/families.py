@@ -37,13 +37,22 @@ def _place(rng: np.random.Generator, fs: int, w: int, h: int) -> tuple[int, int]
     return int(rng.integers(0, max(1, fs - w))), int(rng.integers(0, max(1, fs - h)))
 
 
-def _boxes(rng: np.random.Generator, grid: np.ndarray, count: int, lo: float, hi: float) -> None:
-    """``count`` solid boxes, each side uniform in [lo, hi) px (:func:`_size`), placed anywhere in the field."""
+BOX_TRIES = 20
+
+
+def _boxes(rng: np.random.Generator, grid: np.ndarray, count: int, lo: float, hi: float, clear: int) -> None:
+    """``count`` solid boxes, each side uniform in [lo, hi) px (:func:`_size`), placed anywhere in the field but
+    on the square of half-side ``clear`` around its centre (a box there is placed again, and left out after
+    ``BOX_TRIES`` tries): a box cut by :func:`_clear_start` would leave the robot a pocket with narrow exits."""
     fs = grid.shape[0]
+    c = fs // 2
     for _ in range(count):
         w, h = _size(rng, lo, hi, fs), _size(rng, lo, hi, fs)
-        x0, y0 = _place(rng, fs, w, h)
-        grid[y0 : y0 + h, x0 : x0 + w] = True
+        for _ in range(BOX_TRIES):
+            x0, y0 = _place(rng, fs, w, h)
+            if x0 >= c + clear or x0 + w <= c - clear or y0 >= c + clear or y0 + h <= c - clear:
+                grid[y0 : y0 + h, x0 : x0 + w] = True
+                break
 
 
 def _clear_start(grid: np.ndarray, radius: int) -> None:
@@ -85,18 +94,21 @@ def rooms(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
         start = int(rng.integers(lo + 1, max(lo + 2, hi - width)))
         return start, start + width
 
-    doors = []  # (y0, y1, x0, x1) of each door, widened by the robot's diameter on both sides of its wall
+    # (y0, y1, x0, x1) of each door with its apron: two robot diameters deep on both sides of its wall, so that
+    # furniture never narrows a door (one diameter left a slot as wide as the robot, which it cannot pass).
+    doors = []
+    apron = 4 * r
     for x in xs:  # vertical walls, one door per room they separate
         grid[:, x : x + wall] = True
         for y0, y1 in zip(by[:-1], by[1:], strict=True):
             d0, d1 = door(y0 + wall, y1)
-            doors.append((d0, d1, max(0, x - 2 * r), x + wall + 2 * r))
+            doors.append((d0, d1, max(0, x - apron), x + wall + apron))
     for y in ys:
         grid[y : y + wall, :] = True
         for x0, x1 in zip(bx[:-1], bx[1:], strict=True):
             d0, d1 = door(x0 + wall, x1)
-            doors.append((max(0, y - 2 * r), y + wall + 2 * r, d0, d1))
-    _boxes(rng, grid, int(rng.integers(5, 10) * (fs / (40 * r)) ** 2) or 1, 2 * r, 6 * r)  # furniture
+            doors.append((max(0, y - apron), y + wall + apron, d0, d1))
+    _boxes(rng, grid, int(rng.integers(5, 10) * (fs / (40 * r)) ** 2) or 1, 2 * r, 6 * r, 3 * r)  # furniture
     for y0, y1, x0, x1 in doors:  # doors open, and nothing in front of them
         grid[y0:y1, x0:x1] = False
     _clear_start(grid, r)
@@ -167,7 +179,7 @@ def clutter(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
         span = _size(rng, 1.2 * r, 1.8 * r + 1, fs)
         x0, y0 = _place(rng, fs, span, span)
         legs(x0, y0, span, min(span // 3, _size(rng, 0.2 * r, 0.4 * r, fs)) or 1)
-    _boxes(rng, grid, int(rng.integers(6, 11) * scale**2) or 1, r, 5 * r)  # boxes and cupboards
+    _boxes(rng, grid, int(rng.integers(6, 11) * scale**2) or 1, r, 5 * r, 3 * r)  # boxes and cupboards
     _clear_start(grid, r)
     return grid
 
@@ -180,12 +192,15 @@ def floorplans(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
         grid = grid[:, ::-1]
     grid = np.ascontiguousarray(np.rot90(grid, int(rng.integers(4))))
     r = cfg.robot_radius
-    _boxes(rng, grid, int(rng.integers(2, 6)), r, 2.5 * r + 1)  # things left about: no two layouts alike
+    _boxes(rng, grid, int(rng.integers(2, 6)), r, 2.5 * r + 1, 3 * r)  # things left about: no two layouts alike
     _clear_start(grid, r)
     return grid
 
 
 GENERATORS = {"rooms": rooms, "corridors": corridors, "clutter": clutter, "floorplans": floorplans}
+# Bump a family's revision when its generator draws other layouts for the same seeds, so that stored results
+# on it are redone (2: rooms' door aprons two robot diameters deep, not one; no box near the start).
+REVISIONS = {"rects": 1, "rooms": 2, "corridors": 1, "clutter": 2, "floorplans": 2}
 
 
 def family_obstacles(cfg: SweepConfig, rng: np.random.Generator) -> np.ndarray:

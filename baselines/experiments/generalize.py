@@ -25,6 +25,7 @@ from baselines.experiments.protocol import CURVE_EVERY, TrialRecord, _episodes, 
 from baselines.experiments.registry import entry
 from lcrs_agent.runner import episode_seed, run_episode
 from sweep_env.config import LAYOUT_FAMILIES, check_int
+from sweep_env.families import REVISIONS
 
 EVAL_SEED_OFFSET = 2_000_000
 
@@ -50,12 +51,29 @@ class Generalization:
                 raise ValueError(f"families: {f!r} is not a layout family; choose from {', '.join(LAYOUT_FAMILIES)}")
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out = {
             "budget": self.budget,
             "layouts": self.layouts,
             "families": list(self.families),
             "max_steps": self.max_steps,
         }
+        revised = {f: REVISIONS[f] for f in self.families if REVISIONS[f] > 1}
+        if revised:  # in the run's key: a family whose layouts changed is evaluated anew (no field of its own)
+            out["layout_revisions"] = revised
+        return out
+
+    @classmethod
+    def from_dict(cls, settings: dict[str, Any]) -> Generalization:
+        """The settings a RunSpec keeps (:meth:`to_dict`); a ValueError if they were made for other layouts."""
+        settings = dict(settings)
+        revised = settings.pop("layout_revisions", {})
+        gen = cls(**{**settings, "families": tuple(settings.get("families", LAYOUT_FAMILIES))})
+        if revised != gen.to_dict().get("layout_revisions", {}):
+            raise ValueError(
+                f"layout_revisions {revised} are not this version's {gen.to_dict().get('layout_revisions', {})}: "
+                "the run was planned for other layouts"
+            )
+        return gen
 
     def cases(self) -> list[tuple[str, str, int]]:
         """(split, family, layout seed) of every evaluation episode."""
@@ -74,7 +92,7 @@ def check_free_layouts(env_kwargs: dict[str, Any]) -> None:
 
 def run_generalize(agent: str, seed: int, env_kwargs: dict[str, Any], settings: dict[str, Any]) -> TrialRecord:
     """One run of Experiment 6: train ``agent`` (seed ``seed``) on the train split of rects, then evaluate."""
-    gen = Generalization(**{**settings, "families": tuple(settings.get("families", LAYOUT_FAMILIES))})
+    gen = Generalization.from_dict(settings)
     spec = entry(agent)
     check_free_layouts(env_kwargs)
     kwargs = {**env_kwargs, **spec.env, "layout_split": "train"}

@@ -5,6 +5,8 @@ A planner knows its pose (``info["position"]``, ``info["heading"]``, through
 radius, step length, sensor ranges), nothing of the layout. From them it keeps:
 
 * ``swept``: the pixels its own footprints have covered (exact: it knows where it has been);
+* ``field``: the pixels it knows to be working field, those the footprint of a known-free centre covers
+  (a centre is free only where its whole disk is);
 * ``known``: per pixel, as a possible centre of the robot, +1 free (visited, or read free by a
   sensor), -1 blocked (a bump), -2 likely blocked (a ``close`` reading: a free reading later clears
   it, as a small obstacle may leave the cell beyond it free), 0 unknown.
@@ -49,10 +51,14 @@ class Target(NamedTuple):
 
 class Canvas:
     """The planner's map: 2-D layers around the start that grow when the robot goes beyond them (the field's size
-    is unknown). ``swept`` (bool) and ``known`` (int8) share one offset: planner coordinate 0 is index ``off``."""
+    is unknown). ``swept``, ``field`` (bool) and ``known`` (int8) share one offset: planner coordinate 0 is index
+    ``off``."""
+
+    LAYERS = ("swept", "field", "known")
 
     def __init__(self, size: int = 256) -> None:
         self.swept = np.zeros((size, size), dtype=bool)
+        self.field = np.zeros((size, size), dtype=bool)
         self.known = np.zeros((size, size), dtype=np.int8)
         self.off = size // 2
 
@@ -62,7 +68,7 @@ class Canvas:
         if lo >= 0 and hi < n:
             return
         grow = max(n, 2 * (max(-lo, hi - n + 1) + margin))
-        for name in ("swept", "known"):
+        for name in self.LAYERS:
             old = getattr(self, name)
             big = np.zeros((n + 2 * grow, n + 2 * grow), dtype=old.dtype)
             big[grow : grow + n, grow : grow + n] = old
@@ -160,7 +166,8 @@ class Planner:
         m.ensure(px, py, 2 * self.r + 70)  # the rays reach 60 px, the footprint r
         o = m.off
         m.swept[self._fp_y + py + o, self._fp_x + px + o] = True
-        m.known[py + o, px + o] = 1
+        if m.known[py + o, px + o] != 1:
+            self._free(np.array([px]), np.array([py]))
         self.visited.add(self.pos)
         h = self.heading
         for d, reading in zip((h, (h + 2) % 8, (h - 2) % 8), self.readings[:3], strict=True):
@@ -175,11 +182,20 @@ class Planner:
         o, a = self.map.off, self.map.known
         j = np.arange(1, first)
         line = a[py + o + dy * j, px + o + dx * j]
-        a[py + o + dy * j, px + o + dx * j] = np.where(line == BUMPED, line, 1)  # a bump outranks a reading
+        new = j[(line != 1) & (line != BUMPED)]  # a bump outranks a reading
+        if new.size:
+            self._free(px + dx * new, py + dy * new)
         if reading == CLOSE:  # the footprint touches within kc steps; an obstacle spanning 2r + 1 steps blocks kc
             bx, by = px + dx * kc, py + dy * kc
             if a[by + o, bx + o] == 0:
                 a[by + o, bx + o] = GUESSED
+
+    def _free(self, xs: np.ndarray, ys: np.ndarray) -> None:
+        """Mark centres ``(xs, ys)`` known free, and the pixels their footprints cover known field."""
+        m = self.map
+        o = m.off
+        m.known[ys + o, xs + o] = 1
+        m.field[(ys[:, None] + self._fp_y + o).ravel(), (xs[:, None] + self._fp_x + o).ravel()] = True
 
     def status(self, c: Cell) -> int:
         """+1 known free, -1 blocked or likely so, 0 unknown (also anywhere the map has not reached yet)."""
@@ -201,6 +217,15 @@ class Planner:
         m.ensure(c[0], c[1], self.r + 1)
         o = m.off
         return int(np.count_nonzero(~m.swept[self._fp_y + c[1] + o, self._fp_x + c[0] + o]))
+
+    def sure_gain(self, c: Cell) -> int:
+        """Pixels the footprint at ``c`` would add that the robot knows to be field: :meth:`gain` where ``c`` is
+        known free, fewer where its footprint may reach into an obstacle (the wall beyond a lane along it)."""
+        m = self.map
+        m.ensure(c[0], c[1], self.r + 1)
+        o = m.off
+        ys, xs = self._fp_y + c[1] + o, self._fp_x + c[0] + o
+        return int(np.count_nonzero(m.field[ys, xs] & ~m.swept[ys, xs]))
 
     def forward_reading(self) -> int:
         return self.readings.front
@@ -320,8 +345,11 @@ class Planner:
                 if q not in seen:
                     g_q = self.gain(q) if status >= 0 or explore else 0
                     if status >= 0:
+                        # An unknown centre counts only what it would add of known field: its footprint may
+                        # reach into the obstacle a reading or a bump found, which no move can sweep.
+                        sure = g_q if status > 0 else self.sure_gain(q)
                         for i, t in enumerate(passes):
-                            meets = i not in found and g_q >= t.gain and (status > 0 or not t.known)
+                            meets = i not in found and sure >= t.gain and (status > 0 or not t.known)
                             if meets and (t.accept is None or t.accept(q)):
                                 prev.setdefault((q, h), (state, h))
                                 found[i] = (q, h)
