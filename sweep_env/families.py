@@ -5,7 +5,7 @@ layout seed; :func:`sweep_env.layout.make_layout` then builds, checks and, if ne
 the paper's ``"rects"``. Sizes scale with the robot: doors and corridors are given in robot diameters.
 
 * ``"rooms"``: 2-3 x 2-3 rooms, walls 4-6 px thick, every wall between two rooms with one door 1.5-3 robot
-  diameters wide, and 5-9 pieces of furniture;
+  diameters wide, and 5-9 pieces of furniture, none within two diameters in front of a door;
 * ``"corridors"``: a maze on a coarse grid (a random spanning tree, a few walls more removed for loops),
   corridors 2-4 robot diameters wide between walls 8-14 px thick;
 * ``"clutter"``: tables on four thin legs (the robot passes under them), chairs (four legs too close for it to
@@ -13,7 +13,8 @@ the paper's ``"rects"``. Sizes scale with the robot: doors and corridors are giv
 * ``"floorplans"``: the hand-made ASCII plans of :mod:`sweep_env.floorplans`, one chosen by the seed, drawn
   reflected and rotated by it (8 symmetries), stretched to the field, with 2-5 small boxes left about.
 
-The robot starts at the field's centre in every family: the generators keep a disk around it free.
+The robot starts at the field's centre in every family: the generators keep a disk around it free, and no box
+within three robot radii of it. A family's ``REVISIONS`` entry counts the changes to the layouts it draws.
 """
 
 from __future__ import annotations

@@ -150,6 +150,22 @@ def test_each_family_is_seeded_reachable_and_in_the_working_range_of_rects(famil
     assert len({g.tobytes() for g in grids}) >= len(seeds) - 2  # seeds give different layouts
 
 
+def test_no_room_is_behind_a_slot_the_robot_barely_fits():
+    # Furniture one robot diameter in front of a door (held-out rooms layouts 7, 17 and 49 of revision 1) or cut
+    # around the start (99) left the way on a slot a pixel or two wider than the robot, which only one offset
+    # of its moves threads. With aprons two diameters deep and no box at the start, a robot 2 px wider on each
+    # side still reaches nearly all of the field.
+    import dataclasses
+
+    from sweep_env.layout import Layout
+
+    cfg = sweep_env.SweepConfig(layout_family="rooms")
+    wider = dataclasses.replace(cfg, robot_radius=cfg.robot_radius + 2)
+    for i in (7, 17, 49, 99, *range(8)):
+        lay = seeded_layout(cfg, TEST_LAYOUT_SEEDS[i])
+        assert Layout(lay.obstacles, wider).working_area > 0.9 * lay.working_area, i
+
+
 def test_the_goal_check_moves_as_the_robot_does():
     # Held-out clutter layout 41's first draw put chair legs between the start's free neighbours: every move
     # from the start was blocked, while the end points of each move were free. The check now takes the

@@ -82,6 +82,9 @@ def test_the_map_holds_only_what_the_planner_could_sense(cls):
         visited[y + oy + lay.pad, x + ox + lay.pad] = True
     near = geometry.dilate(np.pad(visited, 61), 61)[61:-61, 61:-61]  # dilate needs room at the edges
     assert near[fy, fx].all()
+    # What it holds as field is working field: the disks of its free centres.
+    fy, fx = np.nonzero(m.field)
+    assert lay.working[fy - m.off + oy + lay.pad, fx - m.off + ox + lay.pad].all()
     # What it holds as swept is exactly what it swept.
     sy, sx = np.nonzero(m.swept)
     own = np.zeros(lay.shape, dtype=bool)
@@ -160,6 +163,21 @@ def test_a_free_reading_clears_a_guessed_obstacle_but_not_a_bump():
     p._read(0, NONE)  # nothing within 60 px east of x = -10: a small obstacle, passed by now
     assert p.status((kc, 0)) == 1  # the reading outranks the guess ...
     assert p.bumped((30, 0)) and p.status((30, 0)) == -1  # ... and a bump outranks the reading
+
+
+def test_an_unknown_point_counts_only_what_it_would_add_of_known_field():
+    # Backtracking to unknown points along a wall, each footprint half in the wall, cost held-out rooms layout 49
+    # (revision 1) hundreds of bumps: a point's gain counted pixels no free centre covers.
+    from baselines.planners.robot import Canvas
+    from sweep_env.sensors import NONE
+
+    p = BAStar()
+    p.map, p.pos = Canvas(), (0, 0)
+    p._read(0, NONE)  # the centres 1-60 px east are free: their disks, the strip |y| <= 10, are field
+    disk = len(p._fp_x)
+    assert p.status((30, 0)) == 1 and p.sure_gain((30, 0)) == p.gain((30, 0)) == disk
+    assert p.status((30, 15)) == 0 and 0 < p.sure_gain((30, 15)) < p.gain((30, 15)) == disk
+    assert p.sure_gain((30, 40)) == 0 and p.gain((30, 40)) == disk  # beyond the strip: nothing known
 
 
 @pytest.mark.parametrize(

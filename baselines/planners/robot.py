@@ -307,13 +307,14 @@ class Planner:
         BA* plans the way back with A* over its covered cells; here a uniform-cost search over (cell, heading)
         counts what a path really costs in steps, a forward move or a 45 degree rotation each. Paths run through
         the cells the robot has visited and, one move off them, cells the sensors have read free (so the path
-        can hop between two lanes, not only follow them). One search serves every pass: it is the one each
-        pass alone would make, and keeps the cheapest position of each. When that finds nothing, a second
-        search lets paths and positions go up to ``explore`` + 1 moves off the trail, also through cells the
-        robot has not been to and has not bumped into where their footprint would add less than every pass asks
-        (the fringe of what it has swept, which a guessed obstacle or an unread cell may hide). A state is kept
-        at its first, cheapest arrival, so a path with fewer moves off the trail at the same cost is not tried
-        again. None if no position meets any pass.
+        can hop between two lanes, not only follow them). A position the sensors have not read counts only what
+        it would add of known field (:meth:`sure_gain`): a footprint half in a wall adds nothing. One search
+        serves every pass: it is the one each pass alone would make, and keeps the cheapest position of each.
+        When that finds nothing, a second search lets paths and positions go up to ``explore`` + 1 moves off the
+        trail, also through cells the robot has not been to and has not bumped into where their footprint would
+        add less than every pass asks (the fringe of what it has swept, which a guessed obstacle or an unread
+        cell may hide). A state is kept at its first, cheapest arrival, so a path with fewer moves off the trail
+        at the same cost is not tried again. None if no position meets any pass.
         """
         path = self._search(passes, 0)
         return path if path is not None or explore == 0 else self._search(passes, explore)
