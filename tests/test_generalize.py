@@ -43,6 +43,18 @@ def test_bad_settings_are_clear_errors():
         run_generalize("lcrs", 0, {**TINY, "layout_seed": 3}, Generalization(budget=10).to_dict())
 
 
+def test_a_runs_key_names_the_revisions_of_the_families_it_is_evaluated_on():
+    from sweep_env.families import REVISIONS
+
+    gen = Generalization(budget=10)
+    assert gen.to_dict()["layout_revisions"] == {f: r for f, r in REVISIONS.items() if r > 1}
+    assert "layout_revisions" not in Generalization(budget=10, families=("rects", "corridors")).to_dict()
+    assert Generalization.from_dict(gen.to_dict()) == gen
+    old = {**gen.to_dict(), "layout_revisions": {"rooms": 1}}  # planned for layouts this version no longer draws
+    with pytest.raises(ValueError, match="planned for other layouts"):
+        Generalization.from_dict(old)
+
+
 def test_table_by_hand():
     def ep(split, family, steps, done, lower=100):
         return {"split": split, "family": family, "steps": steps, "terminated": done, "lower_bound_steps": lower}
