@@ -211,21 +211,26 @@ class Planner:
         x, y = c[0] + o, c[1] + o
         return int(self.map.known[y, x]) if 0 <= x < n and 0 <= y < n else 0
 
-    def gain(self, c: Cell) -> int:
-        """Pixels the footprint at ``c`` would add to what the robot has swept (all free if ``c`` is)."""
+    def _unswept(self, c: Cell) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The map indices (rows, columns) of the footprint at ``c``, and which of its pixels are unswept."""
         m = self.map
         m.ensure(c[0], c[1], self.r + 1)
-        o = m.off
-        return int(np.count_nonzero(~m.swept[self._fp_y + c[1] + o, self._fp_x + c[0] + o]))
+        ys, xs = self._fp_y + c[1] + m.off, self._fp_x + c[0] + m.off
+        return ys, xs, ~m.swept[ys, xs]
+
+    def gain(self, c: Cell) -> int:
+        """Pixels the footprint at ``c`` would add to what the robot has swept (all free if ``c`` is)."""
+        return int(np.count_nonzero(self._unswept(c)[2]))
 
     def sure_gain(self, c: Cell) -> int:
         """Pixels the footprint at ``c`` would add that the robot knows to be field: :meth:`gain` where ``c`` is
         known free, fewer where its footprint may reach into an obstacle (the wall beyond a lane along it)."""
-        m = self.map
-        m.ensure(c[0], c[1], self.r + 1)
-        o = m.off
-        ys, xs = self._fp_y + c[1] + o, self._fp_x + c[0] + o
-        return int(np.count_nonzero(m.field[ys, xs] & ~m.swept[ys, xs]))
+        return self._gains(c)[1]
+
+    def _gains(self, c: Cell) -> tuple[int, int]:
+        """:meth:`gain` and :meth:`sure_gain` of ``c``, from one look at the map."""
+        ys, xs, unswept = self._unswept(c)
+        return int(np.count_nonzero(unswept)), int(np.count_nonzero(unswept & self.map.field[ys, xs]))
 
     def forward_reading(self) -> int:
         return self.readings.front
@@ -344,11 +349,13 @@ class Planner:
             elif off <= explore:
                 status = status_of(q)
                 if q not in seen:
-                    g_q = self.gain(q) if status >= 0 or explore else 0
+                    # An unknown centre counts only what it would add of known field (sure): its footprint may
+                    # reach into the obstacle a reading or a bump found, which no move can sweep.
+                    if status == 0:
+                        g_q, sure = self._gains(q)
+                    else:
+                        g_q = sure = self.gain(q) if status > 0 or explore else 0
                     if status >= 0:
-                        # An unknown centre counts only what it would add of known field: its footprint may
-                        # reach into the obstacle a reading or a bump found, which no move can sweep.
-                        sure = g_q if status > 0 else self.sure_gain(q)
                         for i, t in enumerate(passes):
                             meets = i not in found and sure >= t.gain and (status > 0 or not t.known)
                             if meets and (t.accept is None or t.accept(q)):
