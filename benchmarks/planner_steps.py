@@ -6,7 +6,8 @@ moves, rotations, blocked moves, overlap and the backtracks, then the
 means over the seeds and how many layouts reached 80 %. One episode per seed
 (the planners do not learn; the start pose is the episode's, reset seed 0).
 ``--split test --seeds 100`` runs the whole held-out split
-(``sweep_env.TEST_LAYOUT_SEEDS``) instead of layout seeds 0 .. N-1.
+(``sweep_env.TEST_LAYOUT_SEEDS``) instead of layout seeds 0 .. N-1; ``--start K``
+skips the first K of them (to run two halves side by side).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ def main() -> None:
         help="comma-separated, from: ba_star, ba_star_diagonal (lane_shift='diagonal'), spiral_stc",
     )
     p.add_argument("--seeds", type=int, default=10, help="layout seeds 0 .. N-1, or the first N of the test split")
+    p.add_argument("--start", type=int, default=0, help="skip the first START of those seeds (to split a long run)")
     p.add_argument("--split", choices=("train", "test"), default="train", help="test: sweep_env.TEST_LAYOUT_SEEDS")
     p.add_argument("--cap", type=int, default=30_000, help="step limit of an episode")
     p.add_argument("--family", default="rects", help="layout_family: rects (the paper's), rooms, corridors, ...")
@@ -44,7 +46,9 @@ def main() -> None:
             p.error(f"--planners: unknown planner {name!r}; choose from {', '.join(PLANNERS)}")
     if not 1 <= args.seeds <= (len(TEST_LAYOUT_SEEDS) if args.split == "test" else 10**6):
         p.error(f"--seeds must be in [1, {len(TEST_LAYOUT_SEEDS)}] with --split test, >= 1 otherwise")
-    seeds = TEST_LAYOUT_SEEDS[: args.seeds] if args.split == "test" else range(args.seeds)
+    if not 0 <= args.start < args.seeds:
+        p.error(f"--start must be in [0, {args.seeds - 1}] (below --seeds), got {args.start}")
+    seeds = (TEST_LAYOUT_SEEDS[: args.seeds] if args.split == "test" else range(args.seeds))[args.start :]
     if args.family not in LAYOUT_FAMILIES:
         p.error(f"--family: unknown family {args.family!r}; choose from {', '.join(LAYOUT_FAMILIES)}")
     for name in names:

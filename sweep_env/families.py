@@ -14,7 +14,9 @@ the paper's ``"rects"``. Sizes scale with the robot: doors and corridors are giv
   reflected and rotated by it (8 symmetries), stretched to the field, with 2-5 small boxes left about.
 
 The robot starts at the field's centre in every family: the generators keep a disk around it free, and no box
-within three robot radii of it. A family's ``REVISIONS`` entry counts the changes to the layouts it draws.
+within three robot radii of it. :func:`sweep_env.layout.make_layout` redraws a draw where a slightly wider robot
+sweeps less than 90 % of the working field (``layout.PASSAGE_SHARE``): no large region behind a gap the robot only
+just fits. A family's ``REVISIONS`` entry counts the changes to the layouts it draws.
 """
 
 from __future__ import annotations
@@ -200,8 +202,11 @@ def floorplans(rng: np.random.Generator, cfg: SweepConfig) -> np.ndarray:
 
 GENERATORS = {"rooms": rooms, "corridors": corridors, "clutter": clutter, "floorplans": floorplans}
 # Bump a family's revision when its generator draws other layouts for the same seeds, so that stored results
-# on it are redone (2: rooms' door aprons two robot diameters deep, not one; no box near the start).
-REVISIONS = {"rects": 1, "rooms": 2, "corridors": 1, "clutter": 2, "floorplans": 2}
+# on it are redone. Rooms 2: door aprons two robot diameters deep, not one; rooms, clutter, floorplans 2: no box
+# near the start; then every generated family one up: a draw with a region behind a gap the robot only just fits
+# is redrawn (layout.PASSAGE_SHARE; of the test split, clutter's layouts 13, 14, 19, 31, 32, 38, 47, 51, 53, 69, 87,
+# 91 and floorplans' 66 changed).
+REVISIONS = {"rects": 1, "rooms": 3, "corridors": 2, "clutter": 3, "floorplans": 3}
 
 
 def family_obstacles(cfg: SweepConfig, rng: np.random.Generator) -> np.ndarray:

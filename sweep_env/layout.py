@@ -12,6 +12,17 @@ from sweep_env import geometry
 from sweep_env.config import MAX_LAYOUT_SEED, TRAIN_SEEDS, SweepConfig, check_int
 
 OBSTACLE_PLACEMENT_TRIES = 100  # per obstacle, before the request is declared impossible
+# A generated family's draw is redrawn unless a robot passage_slack(radius) px wider sweeps PASSAGE_SHARE of its
+# working field (Layout.wider_share): at most a tenth of it behind gaps the robot only just fits. The paper's
+# rects and custom maps keep their draws.
+PASSAGE_SHARE = 0.9
+
+
+def passage_slack(radius: int) -> int:
+    """The extra radius of the passage rule's wider robot: a sixth of the robot's, at least 1 px (2 px for the
+    default 10 px robot). Measured on 15 first draws per family at radii 3-20, it redraws at most a third."""
+    return max(1, round(radius / 6))
+
 
 # Values of the per-cell sweep state array.
 NOT_WORKING, UNSWEPT, SWEPT = 0, 1, 2
@@ -266,6 +277,18 @@ class Layout:
         lattice = geometry.lattice_reach(self.reach, self.start, list(moves), self._clear_moves(moves))
         return int(np.count_nonzero(geometry.dilate(lattice, self.radius) & self.working))
 
+    def wider_share(self, extra: int) -> float:
+        """Share of the working field that a robot ``extra`` px wider in radius sweeps from the same start.
+
+        Near 1 when every passage leaves the robot room; well below it when part of the field lies behind a gap
+        the robot only just fits, which few offsets of its move lattice thread (a planner without the map may
+        never find them).
+        """
+        k = self.radius + check_int("extra", extra, 0, self.field_size)
+        cfree = ~geometry.dilate(self.blocked, k)  # False on the border: the padding is blocked
+        swept = geometry.dilate(geometry.flood_fill(cfree, self.start), k)
+        return int(np.count_nonzero(swept & self.working)) / self.working_area
+
     def check_goal(self, cfg: SweepConfig) -> None:
         """Raise LayoutError if the coverage goal is trivially met or out of reach of noise-free moves."""
         target = goal_cells(cfg.coverage_goal, self.working_area)
@@ -405,7 +428,8 @@ def make_layout(cfg: SweepConfig, rng: np.random.Generator | None) -> Layout:
 
     Random layouts whose working field is below ``cfg.min_working_fraction`` of
     the field, or that fail :meth:`Layout.check_goal`, are redrawn, at most
-    ``cfg.max_layout_attempts`` times in all.
+    ``cfg.max_layout_attempts`` times in all; so are a generated family's layouts
+    with a region behind a gap the robot only just fits (:data:`PASSAGE_SHARE`).
     """
     if cfg.obstacle_grid is not None:
         layout = Layout(cfg.obstacle_grid, cfg)
@@ -430,6 +454,12 @@ def make_layout(cfg: SweepConfig, rng: np.random.Generator | None) -> Layout:
                     f"{cfg.min_working_fraction}: the start is boxed in"
                 )
             layout.check_goal(cfg)
+            slack = passage_slack(cfg.robot_radius)
+            if cfg.layout_family != "rects" and (share := layout.wider_share(slack)) < PASSAGE_SHARE:
+                raise LayoutError(
+                    f"a robot {slack} px wider in radius sweeps {share:.0%} of the working field, below "
+                    f"{PASSAGE_SHARE:.0%}: part of it lies behind gaps the robot only just fits (or the start does)"
+                )
             return layout
         except PlacementError:
             raise

@@ -48,7 +48,7 @@ def test_a_runs_key_names_the_revisions_of_the_families_it_is_evaluated_on():
 
     gen = Generalization(budget=10)
     assert gen.to_dict()["layout_revisions"] == {f: r for f, r in REVISIONS.items() if r > 1}
-    assert "layout_revisions" not in Generalization(budget=10, families=("rects", "corridors")).to_dict()
+    assert "layout_revisions" not in Generalization(budget=10, families=("rects",)).to_dict()
     assert Generalization.from_dict(gen.to_dict()) == gen
     old = {**gen.to_dict(), "layout_revisions": {"rooms": 1}}  # planned for layouts this version no longer draws
     with pytest.raises(ValueError, match="planned for other layouts"):

@@ -166,6 +166,41 @@ def test_no_room_is_behind_a_slot_the_robot_barely_fits():
         assert Layout(lay.obstacles, wider).working_area > 0.9 * lay.working_area, i
 
 
+def test_no_family_draws_a_region_behind_a_gap_the_robot_only_just_fits():
+    # Revision 2's held-out clutter layouts 31 and 38 hid a sixth of the field behind a diagonal strip of free
+    # centres 3-4 px wide between two chairs, which neither planner found in 20 000 steps; floorplans' 66 a room
+    # behind a box; clutter's 13 boxed a robot 2 px wider in at the start. Such draws are now redrawn: a robot
+    # 2 px wider sweeps 90 % of the working field.
+    import dataclasses
+
+    from sweep_env.families import family_obstacles
+    from sweep_env.layout import Layout
+
+    for family, i in (("clutter", 31), ("clutter", 38), ("clutter", 13), ("floorplans", 66)):
+        cfg = sweep_env.SweepConfig(layout_family=family)
+        first = Layout(family_obstacles(cfg, np.random.default_rng(TEST_LAYOUT_SEEDS[i])), cfg)
+        assert first.wider_share(2) < 0.9, (family, i)  # the first draw, kept by revision 2
+        lay = seeded_layout(cfg, TEST_LAYOUT_SEEDS[i])
+        assert lay.wider_share(2) >= 0.9
+        wider = dataclasses.replace(cfg, robot_radius=cfg.robot_radius + 2)  # the same share, measured apart
+        assert Layout(lay.obstacles, wider).working_area >= 0.9 * lay.working_area
+    # A slot 1 px wider than the robot into a room: the robot sweeps the room, a wider one does not.
+    cfg = sweep_env.SweepConfig(field_size=120, n_obstacles=0)
+    grid = np.zeros((120, 120), dtype=bool)
+    grid[:, 80:84] = True
+    grid[50:71, 80:84] = False  # 21 px: one more than the robot's diameter
+    lay = Layout(grid, cfg)
+    assert lay.working[:, 90 + lay.pad].any() and lay.wider_share(2) < 0.75
+    assert lay.wider_share(0) == 1.0
+    assert 0.99 < Layout(np.zeros((120, 120), dtype=bool), cfg).wider_share(2) < 1  # only the corners it misses
+    with pytest.raises(ValueError, match=r"extra must be an integer \[0, 120\], got -1"):
+        lay.wider_share(-1)
+    # The rule is the generated families': a custom map and the paper's rects keep theirs (rects layout 30 has
+    # the wider robot boxed in at the start).
+    assert SweepFieldEnv(layout=grid, layout_cell_size=1).reset(seed=0)[1]["layout_seed"] == CUSTOM_LAYOUT
+    assert seeded_layout(sweep_env.SweepConfig(), 30).wider_share(2) == 0.0
+
+
 def test_the_goal_check_moves_as_the_robot_does():
     # Held-out clutter layout 41's first draw put chair legs between the start's free neighbours: every move
     # from the start was blocked, while the end points of each move were free. The check now takes the
