@@ -454,12 +454,15 @@ def make_layout(cfg: SweepConfig, rng: np.random.Generator | None) -> Layout:
                     f"{cfg.min_working_fraction}: the start is boxed in"
                 )
             layout.check_goal(cfg)
-            slack = passage_slack(cfg.robot_radius)
-            if cfg.layout_family != "rects" and (share := layout.wider_share(slack)) < PASSAGE_SHARE:
-                raise LayoutError(
-                    f"a robot {slack} px wider in radius sweeps {share:.0%} of the working field, below "
-                    f"{PASSAGE_SHARE:.0%}: part of it lies behind gaps the robot only just fits (or the start does)"
-                )
+            if cfg.layout_family != "rects":
+                slack = passage_slack(cfg.robot_radius)
+                share = layout.wider_share(slack)
+                if share < PASSAGE_SHARE:
+                    raise LayoutError(
+                        f"a robot {slack} px wider in radius sweeps {share:.0%} of the working field, below "
+                        f"{PASSAGE_SHARE:.0%}: part of it lies behind gaps the robot only just fits (or the start "
+                        "does)"
+                    )
             return layout
         except PlacementError:
             raise
