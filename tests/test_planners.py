@@ -218,3 +218,92 @@ def test_backtracks_count_the_episodes_own():
         run_episode(env, policy, seed=0)
         counts.append(policy.backtracks)
     assert counts[0] == counts[1] > 0, counts
+
+
+def drive(p: BAStar, h: int, moves_to: tuple[int, int] | None = None) -> bool:
+    """Run ``p.go(h)`` with the robot already facing ``h``: it lands at ``moves_to``, or bumps if None."""
+    p.heading = h
+    g = p.go(h)
+    assert next(g) == 0  # FORWARD
+    if moves_to is not None:
+        p.pos = moves_to
+        p.visited.add(moves_to)
+    with pytest.raises(StopIteration) as stop:
+        next(g)
+    return stop.value.value
+
+
+def test_a_bump_into_a_visited_cell_walls_that_move_and_paths_go_round():
+    # A move is blocked where the body touches an obstacle anywhere along it, so a thin leg between two visited
+    # cells blocks the move from one to the other. Taken for another robot (retried 20 steps later), it cost
+    # held-out clutter layout 87 (revision 3) its last fifth: thousands of steps of failed backtracking.
+    from baselines.planners.robot import BUMPED, Canvas
+
+    p = BAStar()
+    p.map, p.pos, p.t, p.bumps = Canvas(), (0, 0), 0, 0
+    p.visited, p.recent, p.moved, p.walled = {(0, 0)}, {}, set(), set()
+    m = p.moves
+    east, north_east = m[0], (m[2][0] + m[0][0], m[2][1] + m[0][1])
+    p.visited |= {east, m[2], north_east}
+    assert drive(p, 0) is False  # bump into the visited cell east
+    assert p.walled == {((0, 0), 0)} and p.recent == {} and p._mark(east) != BUMPED
+    assert p.route({east}, p.visited) == [2, 0, 6]  # round the leg, not through it
+    assert drive(p, 2, moves_to=m[2]) is True and ((0, 0), 2) in p.moved
+    p.pos = (0, 0)
+    assert drive(p, 2) is False  # the move made before is blocked now: something that moves stands there
+    assert p.recent == {m[2]: p.t} and ((0, 0), 2) not in p.walled
+    assert p.route({north_east}, p.visited) is None  # not through it for 20 steps, nor through the leg
+    p.pos, p.recent = m[2], {}
+    assert drive(p, 6) is False  # back the way it came, blocked: the move was made the other way, so a robot
+    assert p.recent == {(0, 0): p.t} and (m[2], 6) not in p.walled
+
+
+def test_backtracking_paths_take_no_walled_move():
+    from baselines.planners.robot import Canvas, Target
+
+    p = BAStar()
+    p.map, p.pos, p.heading, p.t = Canvas(), (0, 0), 0, 0
+    east = p.moves[0]
+    p.visited, p.recent, p.moved, p.walled = {(0, 0), east}, {}, set(), set()
+    p._free(np.array([0, 10, 20]), np.array([0, 0, 0]))  # the robot, the cell east and the one beyond: read free
+    fresh = [Target(p.fresh_gain, known=True)]
+    assert p.backtrack(fresh) == [0, 0]  # through the visited cell east to the fresh one beyond
+    p.walled.add(((0, 0), 0))
+    assert p.backtrack(fresh) is None  # the only way there is walled
+
+
+def test_ba_star_sweeps_the_region_behind_a_leg_between_two_visited_cells():
+    # Held-out clutter layout 87: cut at 72 % within 20,000 steps before moves into visited cells could be walled.
+    import sweep_env
+
+    layout = sweep_env.TEST_LAYOUT_SEEDS[87]
+    env = PoseObservation(
+        gym.make("SweepField-v0", layout_seed=layout, layout_family="clutter", max_episode_steps=20_000)
+    )
+    policy = BAStar.for_config(env.unwrapped.config, seed=layout)
+    res = run_episode(env, policy, seed=0)
+    assert res.terminated, res.coverage
+    assert policy.walled
+
+
+def test_the_fallback_bounce_turns_where_a_move_that_reads_free_is_blocked():
+    # Under motion_noise a move can be blocked while the front reads free (the noisy segment crosses a cell beside
+    # the lattice's). The bounce pushed on for the rest of the episode: BA* on layout 4 at motion_noise=1, 23 of
+    # 100 episodes cut at 30 000 steps.
+    from baselines.planners.robot import FORWARD, LEFT, Actions
+    from sweep_env.sensors import FAR, NONE, encode_obs
+
+    class Spent(BAStar):
+        def plan(self) -> Actions:  # nothing to sweep: straight to the bounce
+            return
+            yield
+
+    p = Spent(seed=0)
+    obs = {"position": np.array([200.5, 200.5]), "heading": 0, "obs": encode_obs(FAR, NONE, NONE, 0)}
+    p.begin_episode(obs)
+    assert p.act(obs) == FORWARD
+    assert p.act(obs) == LEFT  # it did not move: turn, though the front still reads far
+    moved = {**obs, "position": np.array([210.5, 200.5])}
+    p = Spent(seed=0)
+    p.begin_episode(obs)
+    assert [p.act(obs), p.act(moved)] == [FORWARD, FORWARD]  # it moved: on while the front reads free

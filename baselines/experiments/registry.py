@@ -75,11 +75,12 @@ REGISTRY: dict[str, AgentEntry] = {
         AgentEntry("random", "fixed", lambda seed: RandomPolicy(seed=seed), "uniform random actions"),
         # revision 1: backtracking past the fringe of the swept area; guessed obstacles a reading clears;
         # Spiral-STC's backtracking to new trees and lattices. ba_star revision 2: robot-wide lanes by default.
-        # ba_star 3, spiral_stc 2: backtracking counts only what an unknown point adds of known field
+        # ba_star 3, spiral_stc 2: backtracking counts only what an unknown point adds of known field.
+        # ba_star 4, spiral_stc 3: a move into a visited cell that bumps is walled, not taken for another robot.
         AgentEntry(
-            "ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)", revision=3
+            "ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)", revision=4
         ),
-        AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)", revision=2),
+        AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)", revision=3),
         AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),
         AgentEntry("ppo", "sb3", "ppo", "Stable-Baselines3 PPO"),
         AgentEntry("ppo_egocentric", "sb3", "ppo_egocentric", "SB3 PPO, MultiInputPolicy on obs_mode='egocentric'"),

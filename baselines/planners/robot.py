@@ -9,7 +9,11 @@ radius, step length, sensor ranges), nothing of the layout. From them it keeps:
   (a centre is free only where its whole disk is);
 * ``known``: per pixel, as a possible centre of the robot, +1 free (visited, or read free by a
   sensor), -1 blocked (a bump), -2 likely blocked (a ``close`` reading: a free reading later clears
-  it, as a small obstacle may leave the cell beyond it free), 0 unknown.
+  it, as a small obstacle may leave the cell beyond it free), 0 unknown;
+* ``walled``: moves (cell, heading) into a visited cell that bumped: a move is blocked where the body touches
+  an obstacle anywhere along it, so a thin one between two free cells blocks the move, not the cell. A bump
+  along a move the robot has made before is something that moves (another robot): paths keep out of that
+  cell for 20 steps (``recent``).
 
 Planners are written as generators of actions (:meth:`Planner.plan`): ``yield
 action`` hands one action to the env, and the code after it sees the new pose.
@@ -128,6 +132,8 @@ class Planner:
         self.bumps = 0
         self.t = 0  # steps this episode
         self.recent: dict[Cell, int] = {}  # visited cells bumped into lately: another robot stood there
+        self.moved: set[tuple[Cell, int]] = set()  # moves (from, heading) made, and their reverses
+        self.walled: set[tuple[Cell, int]] = set()  # moves into a visited cell that bumped: not taken again
         self._observe(obs)
         self._actions = self._run()
         self._fresh = True  # begin_episode has seen the first observation
@@ -150,8 +156,13 @@ class Planner:
     def _run(self) -> Actions:
         yield from self.plan()
         while True:  # nothing left in reach: bounce at random until the episode ends
-            while self.forward_reading() < CLOSE:
+            advanced = True
+            while advanced and self.forward_reading() < CLOSE:
+                before = self.pos
                 yield FORWARD
+                # Under motion_noise a move can be blocked where the front reads free: the noisy segment crosses
+                # a cell beside the lattice's that the body cannot enter. Pushing on would never end.
+                advanced = self.pos != before
             for _ in range(self.rng.randint(1, 7)):
                 yield LEFT
 
@@ -246,18 +257,25 @@ class Planner:
             yield LEFT if (h - self.heading) % 8 <= 4 else RIGHT
 
     def go(self, h: int) -> Generator[int, None, bool]:
-        """Face ``h`` and move forward once; True if the robot moved. A bump marks the target blocked."""
+        """Face ``h`` and move forward once; True if the robot moved. A bump marks the target blocked, or, if
+        the robot has been there, the move walled (see the module docstring)."""
         yield from self.turn_to(h)
         goal, before = self.target(h), self.pos
         yield FORWARD
         if self.pos == before:
             self.bumps += 1
-            if goal in self.visited:  # it was free: something that moves stood there (another robot)
-                self.recent[goal] = self.t
+            if goal in self.visited:
+                if (before, h) in self.moved:  # it was free: something that moves stood there (another robot)
+                    self.recent[goal] = self.t
+                else:  # free, but not along this move: an obstacle between the two
+                    self.walled.add((before, h))
             else:
                 self.map.ensure(goal[0], goal[1], 1)
                 self.map.known[goal[1] + self.map.off, goal[0] + self.map.off] = BUMPED
             return False
+        self.moved.add((before, h))
+        if self.pos == goal:  # a noise-free move: the way back checks the same cells
+            self.moved.add((goal, (h + 4) % 8))
         return True
 
     def passable(self, c: Cell) -> bool:
@@ -268,7 +286,8 @@ class Planner:
     def route(
         self, goals: set[Cell], through: set[Cell], headings: tuple[int, ...] = tuple(range(8))
     ) -> list[int] | None:
-        """Shortest path (in moves) from the robot to any of ``goals``, through cells of ``through``.
+        """Shortest path (in moves) from the robot to any of ``goals``, through cells of ``through``, by no walled
+        move.
 
         Breadth-first over the robot's own moves; returns the headings to follow, or None.
         """
@@ -282,7 +301,7 @@ class Planner:
             for c in frontier:
                 for h in headings:
                     q = (c[0] + self.moves[h][0], c[1] + self.moves[h][1])
-                    if q in prev:
+                    if q in prev or (c, h) in self.walled:
                         continue
                     if q in goals:
                         prev[q] = (c, h)
@@ -344,7 +363,7 @@ class Planner:
             nexts = [((c, (h + 1) % 8), None, off), ((c, (h - 1) % 8), None, off)]
             q = (c[0] + moves[h][0], c[1] + moves[h][1])
             if q in visited:
-                if self.passable(q):
+                if self.passable(q) and (c, h) not in self.walled:
                     nexts.append(((q, h), h, 0))
             elif off <= explore:
                 status = status_of(q)
