@@ -220,6 +220,17 @@ def test_backtracks_count_the_episodes_own():
     assert counts[0] == counts[1] > 0, counts
 
 
+def bare_planner() -> BAStar:
+    """A BA* at (0, 0) facing east, with an empty map and no episode behind it (as begin_episode leaves it, but
+    without the first readings)."""
+    from baselines.planners.robot import Canvas
+
+    p = BAStar()
+    p.map, p.pos, p.heading, p.t, p.bumps = Canvas(), (0, 0), 0, 0, 0
+    p.visited, p.recent, p.moved, p.walled = {(0, 0)}, {}, set(), set()
+    return p
+
+
 def drive(p: BAStar, h: int, moves_to: tuple[int, int] | None = None) -> bool:
     """Run ``p.go(h)`` with the robot already facing ``h``: it lands at ``moves_to``, or bumps if None."""
     p.heading = h
@@ -237,11 +248,9 @@ def test_a_bump_into_a_visited_cell_walls_that_move_and_paths_go_round():
     # A move is blocked where the body touches an obstacle anywhere along it, so a thin leg between two visited
     # cells blocks the move from one to the other. Taken for another robot (retried 20 steps later), it cost
     # held-out clutter layout 87 (revision 3) its last fifth: thousands of steps of failed backtracking.
-    from baselines.planners.robot import BUMPED, Canvas
+    from baselines.planners.robot import BUMPED
 
-    p = BAStar()
-    p.map, p.pos, p.t, p.bumps = Canvas(), (0, 0), 0, 0
-    p.visited, p.recent, p.moved, p.walled = {(0, 0)}, {}, set(), set()
+    p = bare_planner()
     m = p.moves
     east, north_east = m[0], (m[2][0] + m[0][0], m[2][1] + m[0][1])
     p.visited |= {east, m[2], north_east}
@@ -259,12 +268,11 @@ def test_a_bump_into_a_visited_cell_walls_that_move_and_paths_go_round():
 
 
 def test_backtracking_paths_take_no_walled_move():
-    from baselines.planners.robot import Canvas, Target
+    from baselines.planners.robot import Target
 
-    p = BAStar()
-    p.map, p.pos, p.heading, p.t = Canvas(), (0, 0), 0, 0
+    p = bare_planner()
     east = p.moves[0]
-    p.visited, p.recent, p.moved, p.walled = {(0, 0), east}, {}, set(), set()
+    p.visited.add(east)
     p._free(np.array([0, 10, 20]), np.array([0, 0, 0]))  # the robot, the cell east and the one beyond: read free
     fresh = [Target(p.fresh_gain, known=True)]
     assert p.backtrack(fresh) == [0, 0]  # through the visited cell east to the fresh one beyond

@@ -353,7 +353,7 @@ class Planner:
         found: dict[int, tuple[Cell, int]] = {}  # pass -> its cheapest end state
         seen: dict[Cell, bool] = {}  # cells already tested against the passes: whether a path may explore them
         least = min(t.gain for t in passes)
-        moves, visited, status_of = self.moves, self.visited, self.status
+        moves, visited, status_of, walled = self.moves, self.visited, self.status, self.walled
         while queue:
             g, state, off = queue.popleft()
             if g > cost[state]:
@@ -363,7 +363,7 @@ class Planner:
             nexts = [((c, (h + 1) % 8), None, off), ((c, (h - 1) % 8), None, off)]
             q = (c[0] + moves[h][0], c[1] + moves[h][1])
             if q in visited:
-                if self.passable(q) and (c, h) not in self.walled:
+                if self.passable(q) and (c, h) not in walled:
                     nexts.append(((q, h), h, 0))
             elif off <= explore:
                 status = status_of(q)
