@@ -21,11 +21,13 @@ with ``weights_only=True``, so loading runs no pickled code. Saves are atomic.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import os
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from os import PathLike
 from typing import Any
@@ -33,6 +35,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+from gymnasium.vector import AutoresetMode
 from torch import nn
 
 import sweep_env
@@ -65,9 +68,9 @@ class PPOVectorConfig:
     max_grad_norm: float = 0.5
     hidden: int = 64
     threads: int = 1
-    """torch threads. One by default: the reproduction runs one trainer per core, and on a busy core torch's
-    extra threads cost more than they give (measured: 9x slower egocentric updates with 2 threads on 2 loaded
-    cores)."""
+    """torch threads while ``learn`` and ``act_batch`` run (the process's count is restored after them). One by
+    default: the reproduction runs one trainer per core, and on a busy core torch's extra threads cost more
+    than they give (measured: 9x slower egocentric updates with 2 threads on 2 loaded cores)."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """SweepField-v0 keywords of the training envs (``obs_mode`` is set from the mode above)."""
 
@@ -90,6 +93,13 @@ class PPOVectorConfig:
             raise ValueError(f"anneal_lr must be a bool, got {self.anneal_lr!r}")
         if "obs_mode" in self.env_kwargs and self.env_kwargs["obs_mode"] != self.obs_mode:
             raise ValueError(f"env_kwargs['obs_mode'] must match obs_mode={self.obs_mode!r} (or be left out)")
+        mode = self.env_kwargs.get("autoreset_mode", AutoresetMode.NEXT_STEP)
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.NEXT_STEP.value):
+            raise ValueError(
+                f"env_kwargs['autoreset_mode'] must be AutoresetMode.NEXT_STEP (or be left out), got {mode!r}: "
+                "the trainer masks NEXT_STEP's reset steps and bootstraps a truncation from the episode's last "
+                "observation, which SAME_STEP replaces with the reset one"
+            )
 
     @property
     def batch_size(self) -> int:
@@ -205,6 +215,10 @@ class PPOVector:
 
     ``act`` samples from the policy (``deterministic=False``, as SB3Agent): a greedy reactive policy can loop
     for ever in a fixed field. Same seed, same config: the same training, bit for bit, on one thread.
+
+    The process's torch state is left as it was: the initial weights come from a forked RNG seeded with
+    ``seed``, the sampling and shuffling from the agent's own generator, and the thread count is set to
+    ``config.threads`` only while ``learn`` and ``act_batch`` run.
     """
 
     def __init__(
@@ -220,10 +234,10 @@ class PPOVector:
         self.env_id = env_id
         self.deterministic = deterministic
         self.progress = progress
-        torch.set_num_threads(cfg.threads)
-        torch.manual_seed(seed)  # the initial weights
         self.envs = gym.make_vec(env_id, num_envs=cfg.num_envs, **cfg.env())
-        self.net = ActorCritic(self.envs.single_observation_space, cfg.hidden)
+        with torch.random.fork_rng(devices=[]):  # the initial weights, without touching the global RNG
+            torch.manual_seed(seed)
+            self.net = ActorCritic(self.envs.single_observation_space, cfg.hidden)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.learning_rate, eps=1e-5)
         self.gen = torch.Generator().manual_seed(seed)
         self.num_timesteps = 0
@@ -242,12 +256,18 @@ class PPOVector:
         metrics of :class:`EpisodeResult` are left empty: tracking them per env would halve the speed).
         """
         check_int("total_timesteps", total_timesteps, 1)
+        with _threads(self.config.threads):
+            return self._learn(total_timesteps)
+
+    def _learn(self, total_timesteps: int) -> list[EpisodeResult]:
         cfg, envs, net = self.config, self.envs, self.net
         n, t_len = cfg.num_envs, cfg.num_steps
         updates = -(-total_timesteps // cfg.batch_size)
         if self._obs is None:
-            # One independent seed per env (seed + i would make seeds 0, 1, 2 share most of their envs' streams).
-            env_seeds = np.random.SeedSequence(self.seed).generate_state(n, dtype=np.uint64) % 2**62
+            # One independent seed per env (seed + i would make seeds 0, 1, 2 share most of their envs' streams);
+            # a loaded model's envs from (seed, steps trained), so a resumed run does not replay its first envs.
+            entropy = self.seed if self.num_timesteps == 0 else [self.seed, self.num_timesteps]
+            env_seeds = np.random.SeedSequence(entropy).generate_state(n, dtype=np.uint64) % 2**62
             self._obs, _ = envs.reset(seed=[int(x) for x in env_seeds])
             self._autoreset = np.zeros(n, dtype=bool)  # env i's next step is a reset step
             self._ep_steps = np.zeros(n, dtype=np.int64)
@@ -358,7 +378,7 @@ class PPOVector:
 
     def act_batch(self, obs: Any) -> np.ndarray:
         """One action per env of a vector env's observation batch."""
-        with torch.no_grad():
+        with torch.no_grad(), _threads(self.config.threads):
             logits = self.net.actor(self.net.encode(_tensor(obs)))
         return (logits.argmax(-1) if self.deterministic else _sample(logits, self.gen)).numpy()
 
@@ -368,7 +388,14 @@ class PPOVector:
     # ------------------------------------------------------------------ files
     def save(self, path: str | PathLike[str]) -> None:
         """Write the model atomically: the weights, the optimizer's state, the config and the steps trained (plain
-        data only). A later ``learn`` anneals its learning rate afresh over its own budget."""
+        data only).
+
+        What resuming means: ``load`` then ``learn`` continues from these weights, optimizer moments and step
+        count, and anneals its learning rate afresh over its own budget (as a second ``learn`` call does). It
+        does not continue the envs: the episodes in progress at the save are dropped, the envs start new ones
+        with seeds from (seed, steps trained), and the sampling generator is reseeded from the same pair. A
+        resumed run is therefore reproducible, but not bit-identical to one that was never interrupted.
+        """
         try:
             config = json.dumps(asdict(self.config))
         except TypeError as err:
@@ -409,7 +436,22 @@ class PPOVector:
         agent.net.load_state_dict(data["state_dict"])
         agent.optimizer.load_state_dict(data["optimizer"])
         agent.num_timesteps = int(data["num_timesteps"])
+        if agent.num_timesteps:  # a resumed run draws a stream of its own, not the first run's again
+            agent.gen.manual_seed(int(np.random.SeedSequence([agent.seed, agent.num_timesteps]).generate_state(1)[0]))
         return agent
+
+
+@contextlib.contextmanager
+def _threads(n: int) -> Iterator[None]:
+    """torch's thread count set to ``n`` inside, the process's count restored after."""
+    before = torch.get_num_threads()
+    if before != n:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        if before != n:
+            torch.set_num_threads(before)
 
 
 def _episode(steps: int, ret: float, terminated: Any, truncated: Any, coverage: Any) -> EpisodeResult:

@@ -188,12 +188,26 @@ class SB3VecEnv(_vec_env_base()):
 
     def reset(self) -> Any:
         seeds = self._seeds if any(s is not None for s in self._seeds) else None
-        options = self._options[0] if self._options and self._options[0] else None
-        obs, info = self.envs.reset(seed=seeds, options=options)
+        obs, info = self.envs.reset(seed=seeds, options=self._vector_options())
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = self._per_env(info, None)
         return obs
+
+    def _vector_options(self) -> dict[str, Any] | None:
+        """SB3's per-env reset options (``set_options``) as the vector env's: one dict for all when they agree,
+        else ``{"layout_seed": [one per env, None where not asked]}``, its only per-env option."""
+        opts = [o or {} for o in self._options]
+        if not any(opts):
+            return None
+        if all(o == opts[0] for o in opts):
+            return opts[0]
+        keys = set().union(*opts)
+        if keys != {"layout_seed"}:
+            raise ValueError(
+                f"SB3VecEnv: reset options that differ between envs can only be layout_seed, got keys {sorted(keys)}"
+            )
+        return {"layout_seed": [o.get("layout_seed") for o in opts]}
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
@@ -243,8 +257,15 @@ class SB3VecEnv(_vec_env_base()):
         self.envs.set_attr(attr_name, values)
 
     def env_method(self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any) -> list:
-        values = self.envs.call(method_name, *method_args, **method_kwargs)
-        return [values[i] for i in self._get_indices(indices)]
+        """Call method ``method_name`` of the sub-envs ``indices`` (DummyVecEnv's rule: an attribute that is not
+        a method is an error)."""
+        methods = self.envs.get_attr(method_name)
+        out = []
+        for i in self._get_indices(indices):
+            if not callable(methods[i]):
+                raise AttributeError(f"env_method: {method_name!r} is not a method of the sub-envs (use get_attr)")
+            out.append(methods[i](*method_args, **method_kwargs))
+        return out
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]  # the native env has no sub-env wrappers

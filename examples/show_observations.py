@@ -33,7 +33,7 @@ def main() -> None:
     code = env.unwrapped._observe(0, 190, False)[0]  # the discrete state behind it
     policy.begin_episode(code)
     for _ in range(args.steps):
-        obs, _, _, _, info = env.step(policy.act(env.unwrapped.field.observe(0, env.unwrapped.np_random)[0]))
+        obs, _, _, _, info = env.step(policy.act(env.unwrapped.field.observe(0)[0]))
     import matplotlib
 
     matplotlib.use("Agg")
@@ -61,7 +61,7 @@ def main() -> None:
     fig.tight_layout()
     with replacing(out / "obs_egocentric.png") as tmp:
         fig.savefig(tmp, dpi=90, format="png")
-    code = env.unwrapped.field.observe(0, np.random.default_rng(0))[0]
+    code = env.unwrapped.field.observe(0)[0]
     print("discrete:", code, sweep_env.describe_obs(code))
     print("features:", dict(zip(FEATURES, np.round(obs["features"], 3).tolist(), strict=True)))
     # obs_mode="discrete": the 54-state code of that moment, beside the field.

@@ -266,13 +266,23 @@ class SweepConfig:
         set_(self, "render_scale", check_int("render_scale", self.render_scale, 1, 16))
         set_(self, "render_fps", check_int("render_fps", self.render_fps, 1, 1000))
 
+    def keywords(self) -> dict[str, Any]:
+        """The keywords that make this configuration: ``SweepConfig(**cfg.keywords()) == cfg``."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.init}
+
     def __reduce__(self) -> tuple:
         """Pickled as its keywords: a custom map is parsed again, not stored in pixels."""
-        return _config, ({f.name: getattr(self, f.name) for f in fields(self) if f.init},)
+        return _config, (self.keywords(),)
 
     @property
     def noisy_motion(self) -> bool:
+        """Whether forward moves have ``motion_noise``."""
         return self.motion_noise != (0.0, 0.0)
+
+    @property
+    def noisy(self) -> bool:
+        """Whether any noise is on (motion, sensor or swept flag): an episode then draws a noise seed at reset."""
+        return self.noisy_motion or bool(self.sensor_noise) or bool(self.swept_flip_prob)
 
 
 MAKE_KEYWORDS = frozenset({"max_episode_steps"})

@@ -12,11 +12,17 @@ Under ``motion_noise`` the centre is continuous and its cell is the one it
 lies in. Other robots are obstacles: to moves and to the sensors.
 
 A forward move is blocked when the body would touch an obstacle or another
-robot anywhere along it (docs/paper-notes.md, "the move rule"): noise-free,
-at every lattice cell step of the move, which is what the band sensor
-measures, so a move is blocked exactly when the front distance is shorter
-than the move; under ``motion_noise``, at every cell the centre's segment
-crosses (:func:`segment_cells`).
+robot anywhere along it (docs/paper-notes.md, "the move rule"): at every
+lattice cell step of the move, which is what the band sensor measures, so a
+move is blocked exactly when the front distance is shorter than the move.
+Under ``motion_noise`` the same rule holds for the noisy move: it spans k
+lattice cell steps (the larger of its column and row differences), and it is
+blocked exactly when the band reading ahead is at most k or its end cell is
+not free. A move the sensor calls free is therefore blocked only by where
+drift ends it, never for ever.
+
+Noise comes from :mod:`sweep_env.noise`: each draw a function of the episode's
+noise seed, the step, the robot and the draw's lane.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sweep_env import geometry, sensors
+from sweep_env import geometry, noise, sensors
 from sweep_env.config import SweepConfig
 from sweep_env.layout import (  # noqa: F401 (the cell values are re-exported)
     CUSTOM_LAYOUT,
@@ -83,58 +89,31 @@ def local_swept_share(state: np.ndarray, shape: tuple[int, int], cell: int, radi
 
 
 def noisy_destination(
-    x: float, y: float, h: int, body: Body, motion_noise: tuple[float, float], rng: np.random.Generator
+    x: float, y: float, length: float, heading_deg: float, motion_noise: tuple[float, float], z_len: float, z_ang: float
 ) -> tuple[float, float]:
-    """Where a forward move under ``motion_noise`` would take a centre at (x, y) facing ``h``.
-
-    The step length gets Gaussian noise of std ``motion_noise[0]`` px and the direction of std
-    ``motion_noise[1]`` degrees, drawn in that order from ``rng``, each only when its std is not 0.
-    """
+    """Where a forward move under ``motion_noise`` takes a centre at (x, y): ``length`` px (the noise-free move's)
+    plus ``motion_noise[0]`` px times the deviate ``z_len``, along ``heading_deg`` plus ``motion_noise[1]`` degrees
+    times ``z_ang`` (:mod:`sweep_env.noise`, lanes 0-1). The vector env's kernels repeat these IEEE operations
+    in this order, with the same C library ``cos`` and ``sin``."""
     len_std, ang_std = motion_noise
-    length = body.move_length[h] + (rng.normal(0.0, len_std) if len_std else 0.0)
-    angle = math.radians(45.0 * h + (rng.normal(0.0, ang_std) if ang_std else 0.0))
-    return x + length * math.cos(angle), y - length * math.sin(angle)
+    step = length + len_std * z_len
+    angle = (heading_deg + ang_std * z_ang) * RAD
+    return x + step * math.cos(angle), y - step * math.sin(angle)
 
 
-def segment_cells(x0: float, y0: float, x1: float, y1: float) -> list[tuple[int, int]]:
-    """The cells (col, row) that the segment from (x0, y0) to (x1, y1) passes through, in order.
-
-    A grid traversal: from the start cell, step into the next cell whose edge the segment crosses first.
-    Where it passes exactly through a cell corner, both cells beside the corner count as crossed.
-    """
-    cx, cy, ex, ey = math.floor(x0), math.floor(y0), math.floor(x1), math.floor(y1)
-    cells = [(cx, cy)]
-    dx, dy = x1 - x0, y1 - y0
-    sx, sy = (1 if dx > 0 else -1), (1 if dy > 0 else -1)
-    inf = math.inf
-    tdx, tdy = (abs(1.0 / dx) if dx else inf), (abs(1.0 / dy) if dy else inf)
-    tx = ((cx + 1 - x0) if dx > 0 else (x0 - cx)) * tdx if dx else inf  # t of the next vertical edge
-    ty = ((cy + 1 - y0) if dy > 0 else (y0 - cy)) * tdy if dy else inf
-    for _ in range(abs(ex - cx) + abs(ey - cy)):
-        if (cx, cy) == (ex, ey):
-            break
-        if tx < ty:
-            cx, tx = cx + sx, tx + tdx
-        elif ty < tx:
-            cy, ty = cy + sy, ty + tdy
-        else:  # through a corner: both cells beside it are touched too
-            cells += [(cx + sx, cy), (cx, cy + sy)]
-            cx, cy, tx, ty = cx + sx, cy + sy, tx + tdx, ty + tdy
-        cells.append((cx, cy))
-    return cells
+RAD = math.pi / 180.0
+"""Radians per degree, as ``math.radians`` multiplies."""
 
 
-def noisy_path_end(lay: Layout, x: float, y: float, nx: float, ny: float, cell: int, free) -> int | None:
-    """The cell a noisy move from (x, y) in ``cell`` to (nx, ny) ends in, or None if it is blocked: every cell the
-    centre's segment crosses (:func:`segment_cells`) must be inside the array and ``free(cell)``."""
-    for col, row in segment_cells(x, y, nx, ny)[1:]:
-        col, row = col + lay.pad, row + lay.pad
-        if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
-            return None
-        cell = row * lay.stride + col
-        if not free(cell):
-            return None
-    return cell
+def noisy_end(lay: Layout, cell: int, nx: float, ny: float) -> tuple[int, int]:
+    """The padded flat cell holding (nx, ny) (-1 outside the padded field) and the lattice cell steps a move from
+    ``cell`` to it spans: the larger of its column and row differences."""
+    col, row = math.floor(nx) + lay.pad, math.floor(ny) + lay.pad
+    row0, col0 = divmod(cell, lay.stride)
+    span = max(abs(col - col0), abs(row - row0))
+    if not (0 <= row < lay.shape[0] and 0 <= col < lay.shape[1]):
+        return -1, span
+    return row * lay.stride + col, span
 
 
 class Reading(NamedTuple):
@@ -265,6 +244,10 @@ class Field:
         self.layout_seed = CUSTOM_LAYOUT
         """The seed of the episode's layout (``info["layout_seed"]``; CUSTOM_LAYOUT for a custom map)."""
         self.family = layout_family(cfg)
+        self.noise_seed = 0
+        """The episode's noise seed (:mod:`sweep_env.noise`; drawn at reset only when some noise is on)."""
+        self.t = 0
+        """Team steps since the reset: the step index of the noise draws."""
         self.listeners: list = []
         """Objects with ``swept(cells)``, told of every cell swept (the egocentric maps)."""
 
@@ -304,14 +287,16 @@ class Field:
         if self.layout is not None:
             self._derive()
 
-    def reset(self, poses: list[tuple[int, int, int]]) -> list[int]:
-        """Unsweep the field, place robot i at padded (row, col) with a heading, sweep the start footprints.
+    def reset(self, poses: list[tuple[int, int, int]], noise_seed: int = 0) -> list[int]:
+        """Unsweep the field, place robot i at padded (row, col) with a heading, sweep the start footprints, and
+        start the noise stream ``noise_seed`` at step 0.
 
         Returns the cells each robot's start footprint swept (in robot order).
         """
         lay = self.layout
         np.copyto(self.state, self.template)
         self.swept = self.shared_cells = 0
+        self.noise_seed, self.t = noise_seed, 0
         if self.n > 1:
             self.owner.fill(-1)
             self.shared.fill(False)
@@ -371,24 +356,37 @@ class Field:
         return True
 
     def blocked(self, i: int) -> bool:
-        """Whether robot ``i``'s noise-free forward move is blocked: its body would touch an obstacle or another
-        robot at one of the move's lattice cell steps (the band sensor's reading is at most the move)."""
-        body, h, cell = self.body, self.heading[i], self.cell[i]
-        m = body.move_cells[h]
-        if self.band.item(h * self.ncells + cell) <= m or not self.reach[cell + body.move_flat[h]]:
-            return True
-        return self.n > 1 and self._robot_step(i, h, "band") <= m
+        """Whether robot ``i``'s noise-free forward move is blocked (:meth:`move_blocked` of the lattice move: the
+        band sensor's reading is at most the move)."""
+        body, h = self.body, self.heading[i]
+        return self.move_blocked(i, self.cell[i] + body.move_flat[h], body.move_cells[h])
 
-    def forward(self, i: int, rng: np.random.Generator) -> tuple[int, bool]:
-        """A forward move of robot ``i``: returns (cells newly swept, blocked). A blocked robot stays put."""
+    def move_blocked(self, i: int, end: int, span: int) -> bool:
+        """The move rule: whether a forward move of robot ``i`` that ends in padded cell ``end`` (-1: outside the
+        array) and spans ``span`` lattice cell steps is blocked. It is, exactly when the band reading ahead (and,
+        with several robots, the robot band) is at most ``span``, or ``end`` is not free."""
+        h, cell = self.heading[i], self.cell[i]
+        if self.band.item(h * self.ncells + cell) <= span or end < 0 or not self.reach[end]:
+            return True
+        return self.n > 1 and (self._robot_step(i, h, "band") <= span or not self.free(i, end))
+
+    def forward(self, i: int) -> tuple[int, bool]:
+        """A forward move of robot ``i``: returns (cells newly swept, blocked). A blocked robot stays put.
+
+        Under ``motion_noise`` the move ends where :func:`noisy_destination` puts it; it is blocked exactly when the
+        band reading ahead (and, with several robots, the robot band) is at most the lattice cell steps it spans,
+        or its end cell is not free (the module docstring's move rule). At zero noise this is :meth:`blocked`.
+        """
         cfg, body = self.config, self.body
         h = self.heading[i]
         if cfg.noisy_motion:
-            x, y = self.x[i], self.y[i]
-            nx, ny = noisy_destination(x, y, h, body, cfg.motion_noise, rng)
-            cell = noisy_path_end(self.layout, x, y, nx, ny, self.cell[i], lambda c: self.free(i, c))
-            if cell is None:
+            x, y, cell = self.x[i], self.y[i], self.cell[i]
+            z_len, z_ang = noise.normal_pair(self.noise_seed, self.t, i, noise.MOTION)
+            nx, ny = noisy_destination(x, y, body.move_length[h], 45.0 * h, cfg.motion_noise, z_len, z_ang)
+            end, span = noisy_end(self.layout, cell, nx, ny)
+            if self.move_blocked(i, end, span):
                 return 0, True
+            cell = end
         else:
             if self.blocked(i):
                 return 0, True
@@ -402,13 +400,17 @@ class Field:
         """Rotate robot ``i`` by ``turn`` * 45 degrees (+1 left, -1 right)."""
         self.heading[i] = (self.heading[i] + turn) % 8
 
-    def act(self, i: int, action: int, rng: np.random.Generator) -> tuple[int, int, bool, float]:
+    def begin_step(self) -> None:
+        """A new (team) step: the noise draws of the moves and readings that follow are this step's."""
+        self.t += 1
+
+    def act(self, i: int, action: int) -> tuple[int, int, bool, float]:
         """Robot ``i`` takes ``action`` (0 forward, 1 rotate left, 2 rotate right): returns
         (cells newly swept, Delta S_max of the move, blocked, reward of eq. 3)."""
         gain_max = self.body.gain_max[self.heading[i]]  # Delta S_max of this step's move
         gain, collided = 0, False
         if action == 0:
-            gain, collided = self.forward(i, rng)
+            gain, collided = self.forward(i)
         else:
             self.rotate(i, 1 if action == 1 else -1)
         # Eq. (3): (Delta S_t - Delta S_max / 2) / (Delta S_max / 2), both in cells.
@@ -481,11 +483,11 @@ class Field:
             return 1.0
         return (sweepable - _count_nonzero(v == UNSWEPT)) / sweepable
 
-    def observe(self, i: int, rng: np.random.Generator) -> Reading:
+    def observe(self, i: int) -> Reading:
         """Robot ``i``'s sensing this step (:class:`Reading`): the 54-state code, the three distances, S'_t.
 
         The readings bucket the distances (with ``sensor_noise`` added); alpha is eq. (2), misread with
-        probability ``swept_flip_prob``. Noise is drawn from ``rng`` only when it is on.
+        probability ``swept_flip_prob``. The noise is this step's draws (:mod:`sweep_env.noise`).
         """
         cfg, body = self.config, self.body
         steps = self.sensor_steps(i)
@@ -493,14 +495,15 @@ class Field:
         distance, reading = sensors.distance, sensors.reading
         d = [distance(steps[0], sf, off), distance(steps[1], sl, off), distance(steps[2], sr, off)]
         if cfg.sensor_noise:
-            noise = rng.normal(0.0, cfg.sensor_noise, size=3)
-            d = [d[k] + float(noise[k]) for k in range(3)]
+            z, std = noise.sensor_normals(self.noise_seed, self.t, i), cfg.sensor_noise
+            d = [d[0] + std * z[0], d[1] + std * z[1], d[2] + std * z[2]]
         cr, fr = cfg.close_range, cfg.far_range
         rf, rl, rr = reading(d[0], cr, fr), reading(d[1], cr, fr), reading(d[2], cr, fr)
         fs = self.front_swept(i)
         theta = cfg.theta if cfg.theta_mode == "fixed" else self.theta(i)
         alpha = 1 if fs >= theta else 0  # eq. (2)
-        misread = bool(cfg.swept_flip_prob) and rng.random() < cfg.swept_flip_prob
+        flip = cfg.swept_flip_prob
+        misread = bool(flip) and noise.uniform(self.noise_seed, self.t, i, noise.FLIP) < flip
         if misread:
             alpha = 1 - alpha
         return Reading(sensors.state_code(rf, rl, rr, alpha), d, fs, misread, steps)

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sweep_env import observations, render
+from sweep_env import noise, observations, render
 from sweep_env.config import config_from
 from sweep_env.dynamics import Field, lower_bound_steps
 from sweep_env.layout import Layout, episode_seed, pinned_layout, seeded_layout
@@ -64,7 +64,7 @@ class SweepFieldEnv(gym.Env):
         row, col = self.layout.start
         if self.ego is not None:
             self.ego.reset(self.layout, f.body)
-        f.reset([(row, col, cfg.start_heading)])
+        f.reset([(row, col, cfg.start_heading)], noise.draw_seed(self.np_random) if cfg.noisy else 0)
         self.lower_bound_steps = lower_bound_steps(f.target, f.swept, f.body.max_gain)
         self._started = True
         obs, info = self._observe(0, f.body.gain_max[cfg.start_heading], False)
@@ -80,7 +80,8 @@ class SweepFieldEnv(gym.Env):
         if action not in (0, 1, 2):  # accepts Python and numpy integers
             raise ValueError(f"action must be 0 (forward), 1 (rotate left) or 2 (rotate right), got {action!r}")
         f = self.field
-        gain, gain_max, collided, reward = f.act(0, action, self.np_random)  # the move and eq. (3)
+        f.begin_step()
+        gain, gain_max, collided, reward = f.act(0, action)  # the move and eq. (3)
         terminated = f.swept >= f.target
         obs, info = self._observe(gain, gain_max, collided)
         if self.render_mode == "human":
@@ -117,6 +118,11 @@ class SweepFieldEnv(gym.Env):
         return self.field.coverage
 
     @property
+    def layout_seed(self) -> int:
+        """The seed of this episode's layout (``info["layout_seed"]``; CUSTOM_LAYOUT for a custom map)."""
+        return self.field.layout_seed
+
+    @property
     def gain_max(self) -> tuple[int, ...]:
         """Delta S_max of eq. (3) per heading: the cells a forward move adds on fresh ground."""
         return self.field.body.gain_max
@@ -144,6 +150,6 @@ class SweepFieldEnv(gym.Env):
     # ------------------------------------------------------------- internals
     def _observe(self, gain: int, gain_max: int, collided: bool) -> tuple[Any, dict[str, Any]]:
         f = self.field
-        reading = f.observe(0, self.np_random)
+        reading = f.observe(0)
         obs = observations.encode(self.config, f, 0, reading, self.ego)
         return obs, f.info(0, gain, gain_max, collided, reading, self.lower_bound_steps)

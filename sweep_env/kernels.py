@@ -14,9 +14,15 @@ by numba (the first call in a new environment compiles them, about a second each
 
 from __future__ import annotations
 
+import functools
+import math
+import warnings
 from typing import NamedTuple
 
 import numpy as np
+
+from sweep_env import noise
+from sweep_env.dynamics import RAD
 
 try:
     import numba
@@ -43,18 +49,56 @@ class Tables(NamedTuple):
     footprint: np.ndarray
     front: np.ndarray
     front_len: np.ndarray
+    stride: int
+    nrows: int
+    pad: int
+    move_length: np.ndarray
 
 
 AVAILABLE = numba is not None
 
 
 def resolve(backend: str) -> bool:
-    """Whether a vector env with ``backend`` uses the kernels; a clear error for a bad or unmet choice."""
+    """Whether a vector env with ``backend`` uses the kernels; a clear error for a bad or unmet choice.
+
+    The kernels are used only where their noise agrees bit for bit with :mod:`sweep_env.noise` (the same C
+    library ``log``, ``cos`` and ``sin``; :func:`libm_agrees`): with "auto" the NumPy path is taken otherwise,
+    with a warning, and "numba" raises.
+    """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}")
     if backend == "numba" and not AVAILABLE:
         raise ImportError("backend='numba' needs numba: pip install 'sweepfield[fast]' (or backend='numpy')")
-    return AVAILABLE and backend != "numpy"
+    if not AVAILABLE or backend == "numpy":
+        return False
+    if not libm_agrees():
+        message = (
+            "numba's log/cos/sin differ from Python's math here (SVML?): the noise would differ from the single env's"
+        )
+        if backend == "numba":
+            raise RuntimeError(f"backend='numba': {message}; use backend='numpy'")
+        warnings.warn(f"{message}; the vector env takes the NumPy path", RuntimeWarning, stacklevel=3)
+        return False
+    return True
+
+
+@functools.cache
+def libm_agrees() -> bool:
+    """Whether the compiled noise equals :func:`sweep_env.noise.deviates` and the compiled destination equals
+    :func:`sweep_env.dynamics.noisy_destination` on a fixed sample (checked once per process)."""
+    rng = np.random.default_rng(12345)
+    seeds = rng.integers(0, 2**63, size=512).astype(np.uint64)
+    steps = rng.integers(0, 10**6, size=512)
+    a, b = deviates(seeds, steps), noise.deviates(seeds, steps)
+    if not all(np.array_equal(u, v) for u, v in zip(a, b, strict=True)):
+        return False
+    z = rng.normal(size=(2, 512)) * 3
+    angles = (45.0 * (np.arange(512) % 8) + 5.0 * z[1]) * RAD
+    out = np.empty((2, 512))
+    _destinations(angles, out)
+    return np.array_equal(out[0], [math.cos(v) for v in angles]) and np.array_equal(
+        out[1], [math.sin(v) for v in angles]
+    )
 
 
 def _sweep(flat_state: np.ndarray, origins: np.ndarray, footprint: np.ndarray, gain: np.ndarray) -> None:
@@ -135,10 +179,91 @@ def _front_counts(
         unswept[j] = odd
 
 
+def _forward_noisy(
+    t: Tables,
+    fwd: np.ndarray,
+    z_len: np.ndarray,
+    z_ang: np.ndarray,
+    len_std: float,
+    ang_std: float,
+    heading: np.ndarray,
+    cell: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    swept: np.ndarray,
+    sweep: bool,
+    moved: np.ndarray,
+    gain: np.ndarray,
+) -> None:
+    """Noisy forward moves of the envs ``fwd``: dynamics.noisy_destination's operations, then the move rule
+    (Field.move_blocked): blocked when the band reading is at most the lattice cell steps spanned, or the end
+    cell is not free."""
+    for i in range(fwd.shape[0]):
+        if not fwd[i]:
+            continue
+        h, c = heading[i], cell[i]
+        step = t.move_length[h] + len_std * z_len[i]
+        angle = (45.0 * h + ang_std * z_ang[i]) * RAD
+        nx, ny = x[i] + step * math.cos(angle), y[i] - step * math.sin(angle)
+        col, row = np.int64(math.floor(nx)) + t.pad, np.int64(math.floor(ny)) + t.pad
+        span = max(abs(col - c % t.stride), abs(row - c // t.stride))
+        if not (0 <= row < t.nrows and 0 <= col < t.stride):
+            continue
+        end = row * t.stride + col
+        if t.band[t.table_base[i] + h * t.ncells + c] <= span or not t.reach[t.reach_base[i] + end]:
+            continue
+        cell[i] = end
+        x[i], y[i] = nx, ny
+        moved[i] = True
+        if sweep:
+            gain[i] = _sweep_one(t.flat_state, t.base[i] + end, t.footprint)
+            swept[i] += gain[i]
+
+
+# SplitMix64's constants, as sweep_env.noise has them.
+_GOLDEN, _M1, _M2 = np.uint64(noise._GOLDEN), np.uint64(noise._M1), np.uint64(noise._M2)
+_PER_STEP, _UNIT, _TWO_PI = np.uint64(noise.LANES * noise.MAX_ROBOTS), noise._UNIT, noise._TWO_PI
+
+
+def _uniform(seed: np.uint64, counter: np.uint64) -> float:
+    """noise.uniform at a counter (t * MAX_ROBOTS + robot) * LANES + lane."""
+    z = seed + (counter + np.uint64(1)) * _GOLDEN
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    z = z ^ (z >> np.uint64(31))
+    return (np.float64(z >> np.uint64(11)) + 0.5) * _UNIT
+
+
+def _pair(seed: np.uint64, counter: np.uint64) -> tuple[float, float]:
+    """noise.normal_pair at a counter."""
+    r = math.sqrt(-2.0 * math.log(_uniform(seed, counter)))
+    angle = _TWO_PI * _uniform(seed, counter + np.uint64(1))
+    return r * math.cos(angle), r * math.sin(angle)
+
+
+def _destinations(angles: np.ndarray, out: np.ndarray) -> None:
+    """The compiled cosines and sines of ``angles`` (the self-check of :func:`libm_agrees`)."""
+    for j in range(angles.shape[0]):
+        out[0, j], out[1, j] = math.cos(angles[j]), math.sin(angles[j])
+
+
+def _deviates(seeds: np.ndarray, steps: np.ndarray, out: np.ndarray) -> None:
+    """out[j]: env j's motion pair, three sensor deviates and flip uniform (noise.deviates, robot 0)."""
+    for j in range(seeds.shape[0]):
+        base = np.uint64(steps[j]) * _PER_STEP  # robot 0
+        seed = np.uint64(seeds[j])
+        out[j, 0], out[j, 1] = _pair(seed, base + np.uint64(noise.MOTION))
+        out[j, 2], out[j, 3] = _pair(seed, base + np.uint64(noise.SENSOR))
+        out[j, 4] = _pair(seed, base + np.uint64(noise.SENSOR + 2))[0]
+        out[j, 5] = _uniform(seed, base + np.uint64(noise.FLIP))
+
+
 if numba is not None:
     _jit = numba.njit(cache=True, nogil=True)
     _sweep_one, _blocked = _jit(_sweep_one), _jit(_blocked)
     _sweep, _forward, _front_counts = _jit(_sweep), _jit(_forward), _jit(_front_counts)
+    _uniform, _pair = _jit(_uniform), _jit(_pair)
+    _forward_noisy, _deviates, _destinations = _jit(_forward_noisy), _jit(_deviates), _jit(_destinations)
 
 
 def sweep(flat_state: np.ndarray, origins: np.ndarray, footprint: np.ndarray) -> np.ndarray:
@@ -167,3 +292,31 @@ def front_counts(
     blocked = np.empty(n, dtype=bool)
     _front_counts(t, envs, heading, cell, sweepable, unswept, blocked)
     return sweepable, unswept, blocked
+
+
+def forward_noisy(
+    t: Tables,
+    fwd: np.ndarray,
+    draws: noise.Deviates,
+    motion_noise: tuple[float, float],
+    heading: np.ndarray,
+    cell: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    swept: np.ndarray,
+    sweep: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(moved, gain) of the noisy forward moves of the envs ``fwd``; ``cell``, ``x``, ``y`` updated in place, and
+    with ``sweep`` the footprints swept and ``swept`` counted (else gain stays 0)."""
+    n = len(cell)
+    moved, gain = np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64)
+    len_std, ang_std = motion_noise
+    _forward_noisy(t, fwd, draws.z_len, draws.z_ang, len_std, ang_std, heading, cell, x, y, swept, sweep, moved, gain)
+    return moved, gain
+
+
+def deviates(seeds: np.ndarray, steps: np.ndarray) -> noise.Deviates:
+    """:func:`sweep_env.noise.deviates`, compiled: the same deviates bit for bit."""
+    out = np.empty((len(seeds), 6))
+    _deviates(seeds, steps, out)
+    return noise.Deviates(out[:, 0], out[:, 1], out[:, 2:5], out[:, 5])

@@ -32,13 +32,13 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from sweep_env import geometry, observations, render
+from sweep_env import geometry, noise, observations, render
 from sweep_env.config import check_int, config_from
 from sweep_env.dynamics import SWEPT, Field, lower_bound_steps
 from sweep_env.layout import Layout, LayoutError, episode_seed, pinned_layout, seeded_layout
 
 MAX_CYCLES = 100_000  # team steps, as SweepField-v0's time limit
-MAX_ROBOTS = 16
+MAX_ROBOTS = noise.MAX_ROBOTS  # the noise counters leave room for 16 robots per step
 
 
 class SweepFieldParallelEnv(ParallelEnv):
@@ -96,7 +96,7 @@ class SweepFieldParallelEnv(ParallelEnv):
         f = self.field
         for ego in self.egos:
             ego.reset(self.layout, f.body)
-        f.reset(self._start_poses())
+        f.reset(self._start_poses(), noise.draw_seed(self.np_random) if cfg.noisy else 0)
         self.steps = 0
         self.agents = list(self.possible_agents)
         self.lower_bound_steps = lower_bound_steps(f.target, f.swept, f.body.max_gain, self.n_robots)
@@ -114,6 +114,7 @@ class SweepFieldParallelEnv(ParallelEnv):
         if missing:
             raise ValueError(f"step needs an action for every live robot; missing {missing}")
         f = self.field
+        f.begin_step()
         results = []
         for i, a in enumerate(self.agents):
             action = actions[a]
@@ -121,7 +122,7 @@ class SweepFieldParallelEnv(ParallelEnv):
                 raise ValueError(
                     f"action of {a} must be 0 (forward), 1 (rotate left) or 2 (rotate right), got {action!r}"
                 )
-            results.append(f.act(i, action, self.np_random))  # eq. (3) on the robot's own gain
+            results.append(f.act(i, action))  # eq. (3) on the robot's own gain
         self.steps += 1
         done = f.swept >= f.target
         cut = not done and self.steps >= self.max_cycles
@@ -201,7 +202,7 @@ class SweepFieldParallelEnv(ParallelEnv):
 
     def _observe(self, i: int, gain: int, gain_max: int, collided: bool) -> tuple[Any, dict[str, Any]]:
         f = self.field
-        reading = f.observe(i, self.np_random)
+        reading = f.observe(i)
         obs = observations.encode(self.config, f, i, reading, self.egos[i] if self.egos else None)
         info = f.info(i, gain, gain_max, collided, reading, self.lower_bound_steps)
         info["robot_overlap"] = self.robot_overlap

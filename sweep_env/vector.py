@@ -6,8 +6,8 @@ env's dynamics (:mod:`sweep_env.dynamics`) written over arrays: a step gathers t
 readings and front fields of all N robots at once. Given the same seeds it returns the same observations,
 rewards, terminations, truncations and infos as N single envs in a ``SyncVectorEnv``, bit for bit, across
 autoresets (``AutoresetMode.NEXT_STEP``: the step after an episode ends resets that env and ignores its
-action). Noise draws and the egocentric maps go env by env, from each env's own generator, in the single
-env's order.
+action). Noise is counter-based (:mod:`sweep_env.noise`): each env's episode noise seed comes from its own
+generator at reset, and a step's draws of all envs are computed in one batched call.
 
 Memory: with a pinned layout (``layout_seed`` or ``layout``) every env reads one layout's tables. Unpinned,
 the tables live in N slots (3.4 MB each for the default field, 92 MB at 2000 px); envs on the same layout
@@ -29,7 +29,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sweep_env import kernels, observations, sensors
+from sweep_env import kernels, noise, observations, sensors
 from sweep_env.config import check_int, config_from
 from sweep_env.dynamics import (
     SWEPT,
@@ -38,7 +38,7 @@ from sweep_env.dynamics import (
     local_swept_share,
     lower_bound_steps,
     noisy_destination,
-    noisy_path_end,
+    noisy_end,
     theta_at,
 )
 from sweep_env.layout import Layout, episode_seed, goal_cells, layout_family, pinned_layout, seeded_layout
@@ -46,7 +46,7 @@ from sweep_env.layout import Layout, episode_seed, goal_cells, layout_family, pi
 ALL = slice(None)  # every env, as an index
 
 # What a copy keeps besides the configuration: the per-env dynamic state (the swept map goes apart, as bits).
-_DYNAMIC = ("cell", "pos", "heading", "layout_seed", "swept", "lower", "steps")
+_DYNAMIC = ("cell", "pos", "heading", "layout_seed", "swept", "lower", "steps", "noise_seed")
 
 
 class SweepFieldVectorEnv(VectorEnv):
@@ -139,11 +139,13 @@ class SweepFieldVectorEnv(VectorEnv):
         self.area = np.zeros(n, dtype=np.int64)
         self.lower = np.zeros(n, dtype=np.int64)
         self.steps = np.zeros(n, dtype=np.int64)
+        self.noise_seed = np.zeros(n, dtype=np.uint64)  # each episode's (sweep_env.noise), 0 when noise-free
         # The robot's geometry as arrays indexed by heading.
         self.move_flat = np.array(body.move_flat, dtype=np.int64)
         self.move_cells = np.array(body.move_cells, dtype=np.int64)
         self.move_dx = np.array([m[0] for m in body.moves], dtype=np.float64)
         self.move_dy = np.array([m[1] for m in body.moves], dtype=np.float64)
+        self.move_length = np.array(body.move_length, dtype=np.float64)
         self.gain_max = np.array(body.gain_max, dtype=np.int64)
         self.scale = np.array(body.scale)
         self.footprint = body.footprint[0] + body.footprint[1]
@@ -169,6 +171,7 @@ class SweepFieldVectorEnv(VectorEnv):
         self.tables = kernels.Tables(
             *(self.flat_state, self.base, self.band, self.reach, self.table_base, self.reach_base, nc),
             *(self.move_flat, self.move_cells, self.move_dx, self.move_dy, self.footprint, self.front, self.front_len),
+            *(lay.stride, lay.shape[0], lay.pad, self.move_length),
         )
         self.all_envs = np.arange(n, dtype=np.int64)
         self._allocated = True
@@ -254,6 +257,8 @@ class SweepFieldVectorEnv(VectorEnv):
         self.x[i], self.y[i] = col - lay.pad + 0.5, row - lay.pad + 0.5
         self.heading[i] = cfg.start_heading
         self.steps[i] = 0
+        if cfg.noisy:  # after the layout draw, as SweepFieldEnv.reset draws it
+            self.noise_seed[i] = noise.draw_seed(self._rngs[i])
         if self.egos is not None:
             if not self.egos[i].bound:
                 self.ego_batch.bind(i, self.egos[i])
@@ -300,12 +305,18 @@ class SweepFieldVectorEnv(VectorEnv):
         cfg = self.config
         reset = self._autoreset
         live = ~reset
+        if reset.any():  # NEXT_STEP autoreset: this step resets them and ignores their actions
+            for i in np.flatnonzero(reset):
+                self._reset_env(i)
+            act = np.where(live, act, 0)  # forward keeps the heading; live & (act == 0) moves only live envs
+        self.steps += live
+        draws = self._draws() if cfg.noisy else None  # this step's noise, every env at once
         h0 = self.heading  # replaced, not changed in place, below
         gain_max = self.gain_max[h0]
         gain = None
         fwd = live & (act == 0)
         if cfg.noisy_motion:
-            moved, collided = self._forward_noisy(fwd)
+            moved, gain, collided = self._forward_noisy(fwd, draws)
         elif self._compiled_sweeps:  # move, sweep and count in one compiled loop
             moved, gain = kernels.forward(self.tables, fwd, h0, self.cell, self.x, self.y, self.swept)
             collided = fwd ^ moved
@@ -321,19 +332,14 @@ class SweepFieldVectorEnv(VectorEnv):
             idx = np.flatnonzero(moved)
             if len(idx):
                 gain[idx] = self._sweep(idx, self.cell[idx])
-        self.heading = self.turn[act, self.heading]  # forward keeps it; envs about to reset are set below
+        self.heading = self.turn[act, h0]  # forward keeps it
         reward = 2.0 * gain / gain_max - 1.0  # eq. (3)
         if cfg.noisy_motion:
             np.minimum(reward, 1.0, out=reward)
-        self.steps += live
         terminated = live & (self.swept >= self.target)
         truncated = live & (self.steps >= self.max_episode_steps) if self.max_episode_steps else np.zeros(n, bool)
-        if reset.any():
-            for i in np.flatnonzero(reset):  # NEXT_STEP autoreset: this step resets them
-                self._reset_env(i)
-                gain_max[i] = self.gain_max[self.heading[i]]
-            reward[reset] = 0.0
-        obs, info = self._observe(gain, gain_max, collided)
+        reward[reset] = 0.0
+        obs, info = self._observe(gain, gain_max, collided, draws=draws)
         done = terminated | truncated
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             if done.any():
@@ -382,7 +388,7 @@ class SweepFieldVectorEnv(VectorEnv):
         return int(obs[i]) if self.config.obs_mode == "discrete" else obs[i].copy()
 
     # Gymnasium's vector API for sub-env attributes: what SweepFieldEnv would answer, env by env.
-    _PER_ENV = {
+    _PER_ENV = {  # the common ones, read off the arrays without building sub_env(i)
         "np_random": lambda self, i: self._rngs[i],
         "layout": lambda self, i: self.layouts[i],
         "layout_seed": lambda self, i: int(self.layout_seed[i]),
@@ -395,17 +401,45 @@ class SweepFieldVectorEnv(VectorEnv):
     _SHARED = ("config", "render_mode", "metadata", "spec", "max_episode_steps")
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
-        """The attribute ``name`` of each sub-env, as ``SyncVectorEnv.get_attr`` gives it: the per-env ones of
-        ``_PER_ENV`` (``np_random``, ``layout``, ``coverage``, ...), or a shared one (``config``, ``render_mode``,
-        ``metadata``, ``spec``) once per env."""
+        """The attribute ``name`` of each sub-env, as ``SyncVectorEnv.get_attr`` gives it: any attribute of a
+        :class:`~sweep_env.SweepFieldEnv` holding that env's state (:meth:`sub_env`); a shared one (``config``,
+        ``render_mode``, ``metadata``, ``spec``) once per env."""
         if name in self._PER_ENV:
             if not self._allocated and name not in ("np_random", "observation_space", "action_space"):
                 raise RuntimeError(f"call reset() before get_attr({name!r})")
             return tuple(self._PER_ENV[name](self, i) for i in range(self.num_envs))
         if name in self._SHARED:
             return (getattr(self, name),) * self.num_envs
-        known = ", ".join(sorted([*self._PER_ENV, *self._SHARED]))
-        raise AttributeError(f"get_attr: sub-envs have no attribute {name!r} here; known: {known}")
+        if not self._allocated:
+            raise RuntimeError(f"call reset() before get_attr({name!r})")
+        views = [self.sub_env(i) for i in range(self.num_envs)]
+        if not hasattr(views[0], name):
+            raise AttributeError(f"get_attr: a sub-env (SweepFieldEnv) has no attribute {name!r}")
+        return tuple(getattr(v, name) for v in views)
+
+    def sub_env(self, i: int) -> Any:
+        """Env ``i`` as a :class:`~sweep_env.SweepFieldEnv` holding its state now (layout, swept map, pose,
+        generator, noise stream), for reading its attributes and calling its methods. The swept map is env i's
+        row of the vector env's array, shared, not copied; step the vector env, not the sub-env."""
+        check_int("i", i, 0, self.num_envs - 1)
+        if not self._allocated:
+            raise RuntimeError("call reset() before sub_env()")
+        views = self.__dict__.setdefault("_views", {})  # made once per env; not pickled (__getstate__)
+        if i not in views:
+            from sweep_env.env import SweepFieldEnv
+
+            views[i] = SweepFieldEnv(render_mode=self.render_mode, **self.config.keywords())
+        env, lay = views[i], self.layouts[i]
+        f = env.field
+        f.use_layout(lay, int(self.layout_seed[i]))
+        f.state = self.state[i]
+        f.cell[0], f.heading[0] = int(self.cell[i]), int(self.heading[i])
+        f.x[0], f.y[0] = float(self.x[i]), float(self.y[i])
+        f.swept, f.noise_seed, f.t = int(self.swept[i]), int(self.noise_seed[i]), int(self.steps[i])
+        env.layout, env.np_random, env.lower_bound_steps, env._started = lay, self._rngs[i], int(self.lower[i]), True
+        if self.egos is not None:
+            env.ego = self.egos[i]
+        return env
 
     def set_attr(self, name: str, values: Any) -> None:
         """Set ``np_random`` of each sub-env (a list of N generators, or one for all); everything else of a
@@ -420,23 +454,19 @@ class SweepFieldVectorEnv(VectorEnv):
         self._rngs = gens
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
-        """Call method ``name`` of each sub-env, or get its attribute: ``render`` (the frames) and ``front_swept``
-        (S'_t of eq. 2 as the robot stands) are methods; other names are :meth:`get_attr`'s."""
+        """Call method ``name`` of each sub-env with the arguments, or get its attribute if it is not callable
+        (``SyncVectorEnv.call``'s rule); ``render`` gives the frames."""
         if name == "render":
             frames = self.render(*args, **kwargs)
             return frames if frames is not None else (None,) * self.num_envs
-        if name == "front_swept":
-            if not self._allocated:
-                raise RuntimeError("call reset() before call('front_swept')")
-            return tuple(float(v) for v in self._front_swept())
-        return self.get_attr(name)
+        return tuple(v(*args, **kwargs) if callable(v) else v for v in self.get_attr(name))
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         if self.render_mode is None:
             return None
         from sweep_env.render import draw_field
 
-        return tuple(draw_field(_FieldView(self, i), self.config) for i in range(self.num_envs))
+        return tuple(draw_field(self.sub_env(i).field, self.config) for i in range(self.num_envs))
 
     # ------------------------------------------------------------- internals
     def _blocked(self, h: np.ndarray, idx: Any = ALL) -> np.ndarray:
@@ -445,20 +475,51 @@ class SweepFieldVectorEnv(VectorEnv):
         band = self.band[self.table_base[idx] + h * self.ncells + cell]
         return (band <= self.move_cells[h]) | ~self.reach[self.reach_base[idx] + cell + self.move_flat[h]]
 
-    def _forward_noisy(self, fwd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Forward moves under motion noise, env by env from each env's generator (Field.forward's rule)."""
+    def _forward_noisy(
+        self, fwd: np.ndarray, draws: noise.Deviates
+    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """Forward moves of the envs ``fwd`` under motion noise (Field.forward's rule): returns (moved, gain or
+        None when the moves are still to be swept, collided). Compiled, or env by env with the single env's
+        functions."""
+        cfg = self.config
+        if self._fast:
+            moved, gain = kernels.forward_noisy(
+                self.tables,
+                fwd,
+                draws,
+                cfg.motion_noise,
+                self.heading,
+                self.cell,
+                self.x,
+                self.y,
+                self.swept,
+                self._compiled_sweeps,
+            )
+            return moved, (gain if self._compiled_sweeps else None), fwd ^ moved
         moved = np.zeros(self.num_envs, dtype=bool)
-        collided = fwd.copy()
         for i in np.flatnonzero(fwd):
-            lay, x, y = self.layouts[i], float(self.x[i]), float(self.y[i])
-            nx, ny = noisy_destination(x, y, int(self.heading[i]), self.body, self.config.motion_noise, self._rngs[i])
-            base = int(self.reach_base[i])
-            reach = self.reach[base : base + self.ncells]  # env i's table
-            cell = noisy_path_end(lay, x, y, nx, ny, int(self.cell[i]), reach.__getitem__)
-            if cell is not None:
-                self.x[i], self.y[i], self.cell[i] = nx, ny, cell
-                moved[i], collided[i] = True, False
-        return moved, collided
+            h, cell, lay = int(self.heading[i]), int(self.cell[i]), self.layouts[i]
+            nx, ny = noisy_destination(
+                float(self.x[i]),
+                float(self.y[i]),
+                self.body.move_length[h],
+                45.0 * h,
+                cfg.motion_noise,
+                float(draws.z_len[i]),
+                float(draws.z_ang[i]),
+            )
+            end, span = noisy_end(lay, cell, nx, ny)
+            if self.band[self.table_base[i] + h * self.ncells + cell] <= span or end < 0:
+                continue
+            if not self.reach[self.reach_base[i] + end]:
+                continue
+            self.x[i], self.y[i], self.cell[i] = nx, ny, end
+            moved[i] = True
+        return moved, None, fwd ^ moved
+
+    def _draws(self, idx: Any = ALL) -> noise.Deviates:
+        """This step's noise of the envs ``idx``, at each env's step index (:func:`sweep_env.noise.deviates`)."""
+        return (kernels.deviates if self._fast else noise.deviates)(self.noise_seed[idx], self.steps[idx])
 
     @property
     def _compiled_sweeps(self) -> bool:
@@ -528,27 +589,31 @@ class SweepFieldVectorEnv(VectorEnv):
         return out
 
     def _observe(
-        self, gain: np.ndarray, gain_max: np.ndarray, collided: np.ndarray | None, idx: Any = ALL
+        self,
+        gain: np.ndarray,
+        gain_max: np.ndarray,
+        collided: np.ndarray | None,
+        idx: Any = ALL,
+        draws: noise.Deviates | None = None,
     ) -> tuple[Any, dict[str, Any]]:
-        """The observations and infos of the envs ``idx`` (all by default); noise is drawn env by env from each
-        env's generator, in the single env's order."""
+        """The observations and infos of the envs ``idx`` (all by default), with this step's noise ``draws``
+        (computed here when not given)."""
         cfg = self.config
         envs = range(self.num_envs) if isinstance(idx, slice) else [int(i) for i in idx]
         n = len(envs)
         heading = self.heading[idx]
         ks = self._sensor_steps(idx)
         d = sensors.distance(ks, self.dir_scale[heading], self.body.sensor_offset)
+        if draws is None and cfg.noisy:
+            draws = self._draws(idx)
         if cfg.sensor_noise:
-            for j, i in enumerate(envs):
-                noise = self._rngs[i].normal(0.0, cfg.sensor_noise, size=3)
-                d[j] = [d[j, k] + float(noise[k]) for k in range(3)]
+            d += cfg.sensor_noise * draws.sensor  # the single env's d + std * z, element for element
         rd = (d < cfg.close_range).astype(np.int64) + (d < cfg.far_range)
         fs = self._front_swept(idx)
         alpha = (fs >= self._theta(envs)).astype(np.int64)  # eq. (2)
         misread = np.zeros(n, dtype=bool)
         if cfg.swept_flip_prob:
-            for j, i in enumerate(envs):
-                misread[j] = self._rngs[i].random() < cfg.swept_flip_prob
+            misread = draws.flip < cfg.swept_flip_prob
             alpha ^= misread
         code = sensors.state_code(rd[:, 0], rd[:, 1], rd[:, 2], alpha)
         values = {
@@ -588,11 +653,6 @@ class SweepFieldVectorEnv(VectorEnv):
             maps[j] = self.egos[i].crops(self.state[i], int(self.cell[i]), int(heading[j]), True)
         return {"maps": maps, "features": feats}, info
 
-    def sensor_row(self, i: int, h: int, cell: int) -> list[int]:
-        """Env i's noise-free sensor steps (front, left, right) at ``cell`` facing ``h``."""
-        base = int(self.table_base[i]) + cell
-        return [int(self.sensor[base + d * self.ncells]) for d in sensors.directions(h)]
-
 
 def _front_share(sweepable: np.ndarray, unswept: np.ndarray, blocked: np.ndarray) -> np.ndarray:
     """S'_t from the front field's counts: its swept share, 1 where the move is blocked or nothing is sweepable."""
@@ -600,19 +660,3 @@ def _front_share(sweepable: np.ndarray, unswept: np.ndarray, blocked: np.ndarray
     fs = (sweepable - unswept) / np.where(empty, 1, sweepable)
     fs[empty] = 1.0
     return fs
-
-
-class _FieldView:
-    """Env i of a vector env seen as the Field the renderer draws."""
-
-    def __init__(self, env: SweepFieldVectorEnv, i: int) -> None:
-        self.layout, self.state, self.n = env.layouts[i], env.state[i], 1
-        self.cell, self.heading = [int(env.cell[i])], [int(env.heading[i])]
-        self._env, self._i = env, i
-        self.body = env.body
-
-    def sensor_steps(self, i: int) -> list[int]:
-        return self._env.sensor_row(self._i, self.heading[0], self.cell[0])
-
-    def distance(self, k: int, h: int) -> float:
-        return sensors.distance(k, self.body.scale[h], self.body.sensor_offset)

@@ -214,7 +214,7 @@ def test_impossible_random_request_fails_fast():
         SweepFieldEnv(n_obstacles=1, obstacle_size=(390, 400), layout_seed=0)
 
 
-def test_noise_draws_from_np_random():
+def test_every_kind_of_noise_acts_from_the_reset_seed():
     noisy = SweepFieldEnv(**SMALL, sensor_noise=15.0, layout_seed=1)
     clean = SweepFieldEnv(**SMALL, layout_seed=1)
     _, i1 = noisy.reset(seed=0)

@@ -4,16 +4,20 @@ robots with either sensor model, and every noise keyword acting in every observa
 from __future__ import annotations
 
 import copy
+import functools
 import pickle
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import data_equivalence
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from sweep_env import SweepFieldEnv
-from sweep_env.dynamics import segment_cells
+from sweep_env import FORWARD, ROTATE_LEFT, SweepFieldEnv, decode_obs, noise
+from sweep_env.dynamics import noisy_destination, noisy_end
 from sweep_env.observations import OBSTACLE
+from sweep_env.sensors import CLOSE
 from sweep_env.vector import SweepFieldVectorEnv
 
 TINY = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25)}
@@ -72,8 +76,8 @@ def test_single_and_team_moves_agree_with_the_front_sensor(seed):
     for cell in rng.choice(cells, 1500):
         for h in rng.choice(8, 2, replace=False):
             place(f, 0, cell, h)
-            front = f.observe(0, rng).distances[0]
-            _, collided = f.forward(0, rng)
+            front = f.observe(0).distances[0]
+            _, collided = f.forward(0)
             assert collided == (front < move[h]), (int(cell), int(h), front)
             # The team: robot 1 somewhere up to 40 px away, not overlapping robot 0.
             other = int(cell) + int(rng.integers(-40, 41)) * lay.stride + int(rng.integers(-40, 41))
@@ -81,9 +85,9 @@ def test_single_and_team_moves_agree_with_the_front_sensor(seed):
             place(g, 1, other, 0)
             if not (0 <= other < g.ncells and g.reach[other] and g.free(1, other)):
                 continue
-            front = g.observe(0, rng).distances[0]
+            front = g.observe(0).distances[0]
             robot = g._robot_step(0, int(h), "band") <= g.body.move_cells[h]
-            _, collided = g.forward(0, rng)
+            _, collided = g.forward(0)
             assert collided == (front < move[h])
             checked += 1
             blocked_by_robot += robot and not f.blocked(0)
@@ -99,40 +103,107 @@ def test_a_diagonal_move_no_longer_passes_over_an_obstacle_corner():
     dest_free = np.roll(np.roll(lay.reach, 7, axis=0), -7, axis=1)  # reach at cell + (7, -7)
     rows, cols = np.nonzero(lay.reach & dest_free & (band == 1))
     place(f, 0, lay.flat(rows[0], cols[0]), 1)
-    assert f.observe(0, np.random.default_rng()).distances[0] == pytest.approx(0.5 * np.sqrt(2))
-    assert f.forward(0, np.random.default_rng()) == (0, True)
+    assert f.observe(0).distances[0] == pytest.approx(0.5 * np.sqrt(2))
+    assert f.forward(0) == (0, True)
     assert f.front_swept(0) == 1.0  # a blocked move's front field counts as swept
 
 
-def test_segment_cells_is_an_exact_grid_traversal():
-    assert segment_cells(0.5, 0.5, 3.5, 0.5) == [(0, 0), (1, 0), (2, 0), (3, 0)]
-    assert segment_cells(0.5, 0.5, 2.5, 2.5) == [(0, 0), (1, 0), (0, 1), (1, 1), (2, 1), (1, 2), (2, 2)]  # corners
-    assert segment_cells(0.2, 0.5, 2.9, 1.4) == [(0, 0), (1, 0), (1, 1), (2, 1)]  # y = 1 at x = 1.7
-    assert segment_cells(5.5, 5.5, 5.7, 5.9) == [(5, 5)]
-    # Brute force: every cell a fine sampling of a random segment touches is listed.
-    rng = np.random.default_rng(0)
-    for _ in range(200):
-        x0, y0, x1, y1 = rng.uniform(0, 20, 4)
-        cells = segment_cells(x0, y0, x1, y1)
-        t = np.linspace(0, 1, 4000)
-        xs, ys = np.floor(x0 + t * (x1 - x0)).astype(int), np.floor(y0 + t * (y1 - y0)).astype(int)
-        sampled = set(zip(xs, ys, strict=True))
-        assert sampled <= set(cells) and cells[0] == (int(x0), int(y0)) and cells[-1] == (int(x1), int(y1))
-
-
-def test_a_noisy_move_is_blocked_where_its_centre_would_cross_a_cell_the_body_cannot_be_in():
-    env = SweepFieldEnv(layout_seed=0, motion_noise=(2.0, 20.0))
+@pytest.mark.parametrize("seed", [0, 4])
+def test_the_move_rule_at_zero_noise_is_the_lattice_rule_on_every_cell_and_heading(seed):
+    """The noisy move's rule (band reading <= the cells spanned, or the end cell not free), given the noise-free
+    destination, is the band-sensor rule (band reading <= the move, or the lattice destination not reachable)."""
+    env = SweepFieldEnv(layout_seed=seed)
     env.reset(seed=0)
-    rng = np.random.default_rng(1)
-    lay, f = env.layout, env.field
-    reach = lay.reach
-    for _ in range(3000):
-        x0, y0, cell0 = f.x[0], f.y[0], f.cell[0]
-        _, _, _, _, info = env.step(int(rng.choice(3, p=[0.7, 0.15, 0.15])))
-        path = segment_cells(x0, y0, *info["position"]) if not info["collided"] else []
-        assert all(reach[row + lay.pad, col + lay.pad] for col, row in path)
-        if info["collided"]:
-            assert f.cell[0] == cell0 and (f.x[0], f.y[0]) == (x0, y0)
+    f, lay = env.field, env.layout
+    band, reach = lay.band_steps.reshape(8, -1), lay.reach.ravel()
+    body = f.body
+    pairs = 0
+    for cell in np.flatnonzero(reach):
+        for h in range(8):
+            place(f, 0, cell, h)
+            dx, dy = body.moves[h]
+            end, span = noisy_end(lay, int(cell), f.x[0] + dx, f.y[0] + dy)
+            assert (end, span) == (cell + body.move_flat[h], body.move_cells[h])
+            lattice = band[h, cell] <= body.move_cells[h] or not reach[cell + body.move_flat[h]]
+            assert f.move_blocked(0, end, span) == lattice == f.blocked(0)
+            pairs += 1
+    assert pairs > 90_000
+
+
+def test_the_wedge_of_layout_4_now_moves():
+    """Layout seed 4, motion_noise = 1, centre (91.674, 123.882) px, heading 1: under the old rule (every cell
+    the centre's segment crosses) 1000 forwards made 0 moves with the same observation each step."""
+    for reset_seed in range(5):
+        env = SweepFieldEnv(layout_seed=4, motion_noise=1.0)
+        env.reset(seed=reset_seed)
+        f, lay = env.field, env.layout
+        f.x[0], f.y[0], f.heading[0] = 91.674, 123.882, 1
+        f.cell[0] = lay.flat(int(123.882) + lay.pad, int(91.674) + lay.pad)
+        obs = env._observe(0, 190, False)[0]
+        assert decode_obs(obs).front != CLOSE  # the front reads free
+        tries = 0
+        while f.x[0] == 91.674:
+            *_, info = env.step(FORWARD)
+            tries += 1
+            assert tries <= 5, "the robot still pushes into a move the sensor calls free"
+        assert not info["collided"]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    seed=st.integers(0, 4),
+    where=st.floats(0, 1, exclude_max=True),
+    heading=st.integers(0, 7),
+    noise_seed=st.integers(0, 2**63 - 1),
+    t=st.integers(1, 10**6),
+    motion=st.sampled_from([(1.0, 5.0), (2.0, 10.0), (0.0, 20.0), (3.0, 0.0)]),
+)
+def test_a_noisy_forward_that_reads_free_moves_or_ends_where_the_body_cannot_be(
+    seed, where, heading, noise_seed, t, motion
+):
+    """Under motion noise, a forward from a state whose front is not close moves the robot; the only block is an
+    end cell that is not free (drift across a cell edge), never the lattice ray the sensor read."""
+    env = _noisy_env(seed, motion)
+    f, lay = env.field, env.layout
+    cells = np.flatnonzero(lay.reach.ravel())
+    place(f, 0, int(cells[int(where * len(cells))]), heading)
+    f.noise_seed, f.t = noise_seed, t - 1
+    if decode_obs(f.observe(0).code).front == CLOSE:
+        return
+    x, y, cell = f.x[0], f.y[0], f.cell[0]
+    f.begin_step()
+    z_len, z_ang = noise.normal_pair(noise_seed, t, 0, noise.MOTION)
+    nx, ny = noisy_destination(x, y, f.body.move_length[heading], 45.0 * heading, motion, z_len, z_ang)
+    end, span = noisy_end(lay, cell, nx, ny)
+    _, collided = f.forward(0)
+    if collided:
+        assert (f.x[0], f.y[0], f.cell[0]) == (x, y, cell)
+        assert span < lay.band_steps[heading, cell] and (end < 0 or not lay.reach.ravel()[end])
+    else:
+        assert (f.x[0], f.y[0], f.cell[0]) == (nx, ny, end)
+
+
+@functools.cache
+def _noisy_env(seed: int, motion: tuple[float, float]) -> SweepFieldEnv:
+    env = SweepFieldEnv(layout_seed=seed, motion_noise=motion)
+    env.reset(seed=0)
+    return env
+
+
+def test_the_forward_unless_close_policy_never_stands_still_on_the_noisy_preset():
+    """The issue's user: forward unless the front reads close, else turn; 20 episodes of 3000 steps on
+    SweepField-Noisy-v0 (sensor noise, motion noise, flips): no stand-still longer than 50 steps."""
+    env = gym.make("SweepField-Noisy-v0", max_episode_steps=3000)
+    longest = 0
+    for ep in range(20):
+        obs, info = env.reset(seed=ep)
+        still, pos, done = 0, tuple(info["position"]), False
+        while not done:
+            obs, _, term, trunc, info = env.step(FORWARD if decode_obs(obs).front != CLOSE else ROTATE_LEFT)
+            done = term or trunc
+            still = still + 1 if tuple(info["position"]) == pos else 0
+            pos, longest = tuple(info["position"]), max(longest, still)
+    assert longest <= 50
 
 
 # ------------------------------------------------------ 2. copies of the vector env
@@ -217,7 +288,7 @@ def test_two_robots_facing_each_other_read_their_true_distance(model, gap):
     place(f, 0, c - gap // 2, 0)  # facing east
     place(f, 1, c + gap - gap // 2, 4)  # facing west
     for i in range(2):
-        d = f.observe(i, np.random.default_rng()).distances[0]
+        d = f.observe(i).distances[0]
         assert d == pytest.approx(gap - 20 - 0.5)  # 29.5 for 50 px: 'far', not 'close'
 
 

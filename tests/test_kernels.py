@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sweep_env import kernels
+from sweep_env import kernels, noise
 from sweep_env.vector import SweepFieldVectorEnv
 
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba (the fast extra) is not installed")
@@ -105,6 +105,7 @@ def test_kernels_count_by_hand():
     t = kernels.Tables(
         *(state, zero, band, np.ones(8, dtype=bool), zero, zero, 8, ones, ones, ones * 10.0, ones * 0.0),
         *(np.array([0, 1], dtype=np.int64), front, np.array([4, 0, 0, 0, 0, 0, 0, 0])),
+        *(8, 1, 0, ones * 1.0),  # one row of 8 cells, no padding, a 1 px move
     )
     heading = np.zeros(1, dtype=np.int64)
     counts = [kernels.front_counts(t, zero, heading, np.array([c])) for c in (0, 3)]
@@ -113,3 +114,22 @@ def test_kernels_count_by_hand():
     moved, gain = kernels.forward(t, np.ones(1, dtype=bool), heading, cell, x, y, swept)
     assert moved.tolist() == [True] and gain.tolist() == [1] and (cell[0], x[0], swept[0]) == (2, 10.5, 1)
     assert state.tolist() == [0, 1, 2, 2, 2, 2, 1, 0]  # the footprint at cell 2 is cells 2 and 3
+    # A noisy move (the move rule): from x = 1.5 a step of 1 + 0.5 * 1 px ends at x = 3.0, cell 3, two cells on.
+    draws = noise.Deviates(np.ones(1), np.zeros(1), np.zeros((1, 3)), np.zeros(1))
+    cell, x, y = np.array([1]), np.array([1.5]), np.array([0.5])
+    state[3:5] = 1  # unswept again: the footprint at cell 3 gains both
+    moved, gain = kernels.forward_noisy(t, np.ones(1, dtype=bool), draws, (0.5, 0.0), heading, cell, x, y, swept, True)
+    assert moved.tolist() == [True] and (cell[0], x[0], y[0]) == (3, 3.0, 0.5) and gain.tolist() == [2]
+    # From cell 3 the band reads 1 step: a move that spans 2 cells is blocked, and the robot stays.
+    x[0] = 3.5
+    moved, gain = kernels.forward_noisy(t, np.ones(1, dtype=bool), draws, (0.5, 0.0), heading, cell, x, y, swept, True)
+    assert moved.tolist() == [False] and (cell[0], x[0]) == (3, 3.5)
+
+
+@needs_numba
+def test_the_compiled_noise_is_the_scalar_noise():
+    assert kernels.libm_agrees()
+    rng = np.random.default_rng(7)
+    seeds, steps = rng.integers(0, 2**63, size=300).astype(np.uint64), rng.integers(0, 10**9, size=300)
+    for a, b in zip(kernels.deviates(seeds, steps), noise.deviates(seeds, steps), strict=True):
+        assert np.array_equal(a, b)

@@ -8,6 +8,7 @@ import pytest
 
 from baselines.planners import BAStar, PoseObservation, SpiralSTC
 from lcrs_agent import Policy, run_episode
+from lcrs_agent.runner import episode_seed
 from sweep_env import geometry
 
 
@@ -147,22 +148,25 @@ def test_full_width_lanes_keep_clear_of_walls_in_corridors(layout_seed):
     assert policy.backtracks < 100
 
 
-def test_a_free_reading_clears_a_guessed_obstacle_but_not_a_bump():
+def test_a_free_reading_clears_a_guessed_obstacle_and_under_motion_noise_a_bump():
+    # Under motion noise a bump marked a free centre blocked for good: on layout 4 at reset seed 101 that boxed
+    # BA*'s plan into a corner after 243 steps at 29 % coverage. There a bump is a guess; the move stays walled.
     from baselines.planners.robot import BUMPED, CLOSE, GUESSED, Canvas
     from sweep_env.sensors import NONE
 
-    p = BAStar()
-    p.map, p.pos = Canvas(), (0, 0)
-    kc, kf = p._limits[0]  # heading 0 (east): close within kc = 20 steps of 1 px, far within kf = 60
-    assert (kc, kf) == (20, 60)
-    p._read(0, CLOSE)  # something within 20 px east: the centre at 20 px is likely blocked, not surely
-    o = p.map.off
-    assert p.map.known[o, o + kc] == GUESSED and p.status((kc, 0)) == -1 and not p.bumped((kc, 0))
-    p.map.known[o, o + 30] = BUMPED
-    p.pos = (-10, 0)
-    p._read(0, NONE)  # nothing within 60 px east of x = -10: a small obstacle, passed by now
-    assert p.status((kc, 0)) == 1  # the reading outranks the guess ...
-    assert p.bumped((30, 0)) and p.status((30, 0)) == -1  # ... and a bump outranks the reading
+    for slack, cleared in ((0, False), (2, True)):
+        p = BAStar()
+        p.map, p.pos, p.slack = Canvas(), (0, 0), slack
+        kc, kf = p._limits[0]  # heading 0 (east): close within kc = 20 steps of 1 px, far within kf = 60
+        assert (kc, kf) == (20, 60)
+        p._read(0, CLOSE)  # something within 20 px east: the centre at 20 px is likely blocked, not surely
+        o = p.map.off
+        assert p.map.known[o, o + kc] == GUESSED and p.status((kc, 0)) == -1 and not p.bumped((kc, 0))
+        p.map.known[o, o + 30] = BUMPED
+        p.pos = (-10, 0)
+        p._read(0, NONE)  # nothing within 60 px east of x = -10: a small obstacle, passed by now
+        assert p.status((kc, 0)) == 1  # the reading clears the guess
+        assert p.bumped((30, 0)) is not cleared and p.status((30, 0)) == (1 if cleared else -1)  # the bump: noisy
 
 
 def test_an_unknown_point_counts_only_what_it_would_add_of_known_field():
@@ -227,7 +231,7 @@ def bare_planner() -> BAStar:
 
     p = BAStar()
     p.map, p.pos, p.heading, p.t, p.bumps = Canvas(), (0, 0), 0, 0, 0
-    p.visited, p.recent, p.moved, p.walled = {(0, 0)}, {}, set(), set()
+    p.visited, p.trail, p.slack, p.recent, p.moved, p.walled = {(0, 0)}, {(0, 0)}, 0, {}, set(), {}
     return p
 
 
@@ -239,6 +243,7 @@ def drive(p: BAStar, h: int, moves_to: tuple[int, int] | None = None) -> bool:
     if moves_to is not None:
         p.pos = moves_to
         p.visited.add(moves_to)
+        p.trail.add(moves_to)
     with pytest.raises(StopIteration) as stop:
         next(g)
     return stop.value.value
@@ -254,8 +259,9 @@ def test_a_bump_into_a_visited_cell_walls_that_move_and_paths_go_round():
     m = p.moves
     east, north_east = m[0], (m[2][0] + m[0][0], m[2][1] + m[0][1])
     p.visited |= {east, m[2], north_east}
+    p.trail |= {east, m[2], north_east}
     assert drive(p, 0) is False  # bump into the visited cell east
-    assert p.walled == {((0, 0), 0)} and p.recent == {} and p._mark(east) != BUMPED
+    assert set(p.walled) == {((0, 0), 0)} and p.recent == {} and p._mark(east) != BUMPED
     assert p.route({east}, p.visited) == [2, 0, 6]  # round the leg, not through it
     assert drive(p, 2, moves_to=m[2]) is True and ((0, 0), 2) in p.moved
     p.pos = (0, 0)
@@ -267,16 +273,32 @@ def test_a_bump_into_a_visited_cell_walls_that_move_and_paths_go_round():
     assert p.recent == {(0, 0): p.t} and (m[2], 6) not in p.walled
 
 
+def test_a_bump_into_a_new_cell_walls_the_move_guesses_the_cell_and_go_never_tries_it_again():
+    from baselines.planners.robot import BUMPED
+
+    p = bare_planner()
+    east = p.moves[0]
+    assert drive(p, 0) is False  # bump into a cell never visited
+    assert set(p.walled) == {((0, 0), 0)} and p._mark(east) == BUMPED and p.bumps == 1
+    g = p.go(0)  # asked again (a lane shift may): no action, False at once
+    with pytest.raises(StopIteration) as stop:
+        next(g)
+    assert stop.value.value is False and p.bumps == 1
+    p.heading = 0
+    assert next(p.go(2)) == 1  # another move from the same cell is tried: it turns first (left, to the north)
+
+
 def test_backtracking_paths_take_no_walled_move():
     from baselines.planners.robot import Target
 
     p = bare_planner()
     east = p.moves[0]
     p.visited.add(east)
+    p.trail.add(east)
     p._free(np.array([0, 10, 20]), np.array([0, 0, 0]))  # the robot, the cell east and the one beyond: read free
     fresh = [Target(p.fresh_gain, known=True)]
     assert p.backtrack(fresh) == [0, 0]  # through the visited cell east to the fresh one beyond
-    p.walled.add(((0, 0), 0))
+    p.walled[((0, 0), 0)] = p.t
     assert p.backtrack(fresh) is None  # the only way there is walled
 
 
@@ -315,3 +337,33 @@ def test_the_fallback_bounce_turns_where_a_move_that_reads_free_is_blocked():
     p = Spent(seed=0)
     p.begin_episode(obs)
     assert [p.act(obs), p.act(moved)] == [FORWARD, FORWARD]  # it moved: on while the front reads free
+
+
+def test_under_motion_noise_the_trail_allows_for_drift_and_walls_expire():
+    from baselines.planners.robot import MAX_SLACK, WALL_MEMORY
+
+    p = bare_planner()
+    east = p.moves[0]
+    assert drive(p, 0, moves_to=(east[0] + 2, east[1] - 1)) is True  # landed 2 px off its lattice target
+    corners = {(east[0] + 2 + dx, east[1] - 1 + dy) for dx in (-2, 2) for dy in (-2, 2)}
+    assert p.slack == 2 and p.trail >= corners and (east[0] + 5, east[1]) not in p.trail
+    assert (east[0], east[1]) in p.trail  # a lattice move from (0, 0) ends on the trail again
+    p.pos = (0, 0)
+    p.heading = 2
+    assert drive(p, 2) is False and ((0, 0), 2) in p.walls()
+    p.t += WALL_MEMORY + 1
+    assert ((0, 0), 2) not in p.walls()  # drift's bumps are forgotten: the same cell is another position later
+    p.slack = 0
+    assert ((0, 0), 2) in p.walls()  # noise-free, a wall is for good
+    assert drive(p, 0, moves_to=(p.pos[0] + 25, 0)) and p.slack == MAX_SLACK  # a far miss counts as MAX_SLACK
+
+
+@pytest.mark.parametrize("episode", [1, 2, 3])
+def test_ba_star_keeps_planning_under_motion_noise_on_layout_4(episode):
+    # Motion noise level 1 on layout 4: the trail of exact lattice cells fell apart (no drifted cell lies one
+    # lattice move from another), backtracking found nothing and BA* bounced at random from 30 % coverage on:
+    # 21 462, 20 042 and 12 920 steps in these episodes (noise-free T80 on layout 4: 1100).
+    env = PoseObservation(gym.make("SweepField-v0", layout_seed=4, motion_noise=1.0, max_episode_steps=30_000))
+    policy = BAStar.for_config(env.unwrapped.config, seed=4)
+    res = run_episode(env, policy, seed=episode_seed(4, episode))
+    assert res.terminated and res.steps < 2200 and policy.slack > 0

@@ -111,3 +111,40 @@ def test_protocol_runs_it_on_a_budget():
     assert rec.budget_steps == 3072  # whole rollouts: 12 x 4 x 64
     assert len(rec.eval_episodes) == 2 and rec.episodes
     assert again.episodes == rec.episodes and again.eval_episodes == rec.eval_episodes
+
+
+def test_it_refuses_same_step_autoreset_and_leaves_the_process_torch_state_alone():
+    import torch
+    from gymnasium.vector import AutoresetMode
+
+    for mode in (AutoresetMode.SAME_STEP, "SameStep"):
+        with pytest.raises(ValueError, match="autoreset_mode.*NEXT_STEP"):
+            PPOVectorConfig(env_kwargs={"autoreset_mode": mode})
+    PPOVectorConfig(env_kwargs={"autoreset_mode": AutoresetMode.NEXT_STEP})  # the mode it is written for
+    torch.manual_seed(123)
+    expected = torch.rand(3)
+    torch.manual_seed(123)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    agent = PPOVector(PPOVectorConfig(num_envs=2, num_steps=8, threads=1), seed=5, env_id="SweepField-Small-v0")
+    agent.learn(16)
+    agent.act_batch(agent.envs.reset(seed=0)[0])
+    assert torch.rand(3).equal(expected) and torch.get_num_threads() == 2
+    torch.set_num_threads(threads)
+
+
+def test_resume_is_reproducible_and_draws_fresh_envs(tmp_path):
+    """What docs say resume means: the weights, optimizer and step count go on; the envs and the generator are
+    seeded from (seed, steps trained), so two resumes agree bit for bit and neither replays the first segment."""
+    cfg = PPOVectorConfig(num_envs=2, num_steps=64, env_kwargs={**TINY, "coverage_goal": 0.1})
+    agent = PPOVector(cfg, seed=3)
+    first = [(e.steps, e.ret) for e in agent.learn(256)]
+    agent.save(tmp_path / "m.pt")
+    a, b = PPOVector.load(tmp_path / "m.pt"), PPOVector.load(tmp_path / "m.pt")
+    ra, rb = ([(e.steps, e.ret) for e in x.learn(256)] for x in (a, b))
+    assert ra == rb and len(ra) > 3 and a.num_timesteps == 512
+    for pa, pb in zip(a.net.parameters(), b.net.parameters(), strict=True):
+        assert torch.equal(pa, pb)
+    fresh = PPOVector(cfg, seed=3)
+    assert [(e.steps, e.ret) for e in fresh.learn(256)] == first  # a fresh agent replays the first segment
+    assert ra != first  # a resumed one does not

@@ -29,7 +29,11 @@ def test_get_attr_and_call_answer_as_sync_vector_env_does():
     assert [lay.obstacles.sum() for lay in native.get_attr("layout")] == [
         lay.obstacles.sum() for lay in sync.get_attr("layout")
     ]
-    with pytest.raises(AttributeError, match="known: "):
+    # Any attribute or method of the single env, not a fixed list of names: what SyncVectorEnv's sub-envs answer.
+    for name in ("gain_max", "swept_mask", "working_mask", "lower_bound_steps"):
+        assert data_equivalence(native.get_attr(name), sync.get_attr(name), exact=True), name
+    assert native.call("get_keys_to_action") == sync.call("get_keys_to_action")
+    with pytest.raises(AttributeError, match="has no attribute 'speed'"):
         native.get_attr("speed")
 
 
@@ -117,3 +121,29 @@ def test_the_sb3_adapter_steps_as_dummy_vec_env_does_and_ppo_learns_through_it()
     model = PPO("MlpPolicy", VecMonitor(ours), n_steps=64, batch_size=128, n_epochs=2, seed=0, device="cpu")
     model.learn(1024)
     assert model.num_timesteps >= 1024 and model._n_updates > 0 and len(model.ep_info_buffer) > 0
+
+
+def test_the_sb3_adapter_passes_each_envs_options_and_calls_methods():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from baselines.sb3 import SB3VecEnv
+
+    ours, dummy = SB3VecEnv.make("SweepField-v0", 3, **TINY), make_vec_env("SweepField-v0", n_envs=3, env_kwargs=TINY)
+    for venv in (ours, dummy):
+        venv.set_options([{"layout_seed": 11}, {"layout_seed": 22}, {"layout_seed": 33}])
+        venv.reset()
+    assert ours.get_attr("layout_seed") == dummy.get_attr("layout_seed") == [11, 22, 33]
+    # env_method calls: S'_t as each robot stands, as DummyVecEnv's sub-envs compute it.
+    assert ours.env_method("front_swept") == dummy.env_method("front_swept")
+    assert ours.env_method("front_swept", indices=[2]) == dummy.env_method("front_swept", indices=[2])
+    ours.set_options({"layout_seed": 7})
+    ours.reset()
+    assert ours.get_attr("layout_seed") == [7, 7, 7]
+    ours.set_options([{"layout_seed": 5}, {}, {"layout_seed": 6}])  # the middle one draws its own
+    ours.reset()
+    assert ours.get_attr("layout_seed")[0::2] == [5, 6]
+    with pytest.raises(AttributeError, match="not a method"):
+        ours.env_method("coverage")
+    with pytest.raises(AttributeError, match="has no attribute"):
+        ours.get_attr("speed")

@@ -25,10 +25,20 @@ from typing import Any
 
 from baselines.experiments.protocol import TrialRecord, run_trial
 from baselines.experiments.registry import entry
+from sweep_env.config import SweepConfig, config_keywords
 from sweep_env.files import FolderLock, read_json, remove_stale_temps, write_bytes, write_json
 
-# Bump when a code change alters what a run produces (2: issue 8's fidelity fixes; 3: the move rule, team ray sensing).
-RESULT_VERSION = 3
+# Bump when a code change alters what a run produces (2: issue 8's fidelity fixes; 3: the move rule, team ray sensing;
+# 4: counter-based noise and the noisy move rule, which change noisy runs only).
+RESULT_VERSION = 4
+NOISE_FREE_VERSION = 3
+"""The version in the keys of noise-free runs: version 4 changed nothing of them, so they keep their results."""
+
+
+def result_version(env_kwargs: dict[str, Any]) -> int:
+    """The result version a run's key holds: :data:`RESULT_VERSION` for a run with noise of any kind,
+    :data:`NOISE_FREE_VERSION` for one without."""
+    return RESULT_VERSION if SweepConfig(**config_keywords(env_kwargs)).noisy else NOISE_FREE_VERSION
 
 
 def check_budget_factor(name: str, value: Any) -> None:
@@ -78,7 +88,8 @@ class RunSpec:
             fields["agent_env"] = agent.env
         if agent.revision:  # a change to one agent's code: only its runs are done anew
             fields["agent_revision"] = agent.revision
-        return json.loads(json.dumps({**fields, "version": RESULT_VERSION}, sort_keys=True))
+        version = result_version({**self.env_kwargs, **agent.env})
+        return json.loads(json.dumps({**fields, "version": version}, sort_keys=True))
 
     @property
     def key(self) -> str:
@@ -242,7 +253,7 @@ def _execute(specs: list[RunSpec], folder: Path, executor: Executor, progress: b
         write_json(
             result_path(folder, spec.key),
             {
-                "version": RESULT_VERSION,
+                "version": spec.canonical()["version"],
                 "key": spec.key,
                 "spec": spec.canonical(),
                 "record": record,

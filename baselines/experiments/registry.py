@@ -77,10 +77,12 @@ REGISTRY: dict[str, AgentEntry] = {
         # Spiral-STC's backtracking to new trees and lattices. ba_star revision 2: robot-wide lanes by default.
         # ba_star 3, spiral_stc 2: backtracking counts only what an unknown point adds of known field.
         # ba_star 4, spiral_stc 3: a move into a visited cell that bumps is walled, not taken for another robot.
+        # ba_star 5, spiral_stc 4: every bump walls its move, never tried again; under motion noise a trail that
+        # allows for drift, walls that expire, bumps a reading clears, and a plan that starts again.
         AgentEntry(
-            "ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)", revision=4
+            "ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)", revision=5
         ),
-        AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)", revision=3),
+        AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)", revision=4),
         AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),
         AgentEntry("ppo", "sb3", "ppo", "Stable-Baselines3 PPO"),
         AgentEntry("ppo_egocentric", "sb3", "ppo_egocentric", "SB3 PPO, MultiInputPolicy on obs_mode='egocentric'"),

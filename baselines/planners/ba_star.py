@@ -73,7 +73,6 @@ class BAStar(Planner):
         return super().useful(c, self.lane_gain if gain is None else gain)
 
     def plan(self) -> Actions:
-        self.backtracks = 0  # per episode, as Spiral-STC's
         while True:
             yield from self.boustrophedon(self.lane_axis())
             # Where a new boustrophedon would sweep a region, first; then any fresh point; then the scraps;

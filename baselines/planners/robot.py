@@ -8,18 +8,24 @@ radius, step length, sensor ranges), nothing of the layout. From them it keeps:
 * ``field``: the pixels it knows to be working field, those the footprint of a known-free centre covers
   (a centre is free only where its whole disk is);
 * ``known``: per pixel, as a possible centre of the robot, +1 free (visited, or read free by a
-  sensor), -1 blocked (a bump), -2 likely blocked (a ``close`` reading: a free reading later clears
-  it, as a small obstacle may leave the cell beyond it free), 0 unknown;
-* ``walled``: moves (cell, heading) into a visited cell that bumped: a move is blocked where the body touches
-  an obstacle anywhere along it, so a thin one between two free cells blocks the move, not the cell. A bump
-  along a move the robot has made before is something that moves (another robot): paths keep out of that
-  cell for 20 steps (``recent``).
+  sensor), -1 bumped into, -2 likely blocked (a ``close`` reading), 0 unknown. A later free reading clears a
+  ``close`` guess, and under motion noise a bump's too: a move is blocked where drift ends it where the body
+  cannot be, so there a bump says little of the cell itself;
+* ``walled``: the moves (cell, heading) that bumped, which no path takes again and :meth:`Planner.go` does not
+  try. A bump along a move the robot has made before is something that moves (another robot): that move is
+  not walled, and paths keep out of its cell for 20 steps (``recent``).
+
+Motion noise is something the planner finds out: a move that lands off its lattice target sets ``slack``, the
+farthest miss so far (at most MAX_SLACK px). From then on paths run along the ``trail``, the cells within
+``slack`` of a visited one (drifted cells are never exactly one lattice move apart), a wall holds for
+WALL_MEMORY steps (the same cell is another position next time), and free readings clear bumps. Noise-free,
+``slack`` stays 0 and all of this is as if it were not there.
 
 Planners are written as generators of actions (:meth:`Planner.plan`): ``yield
 action`` hands one action to the env, and the code after it sees the new pose.
 When the plan ends before the episode does (nothing left it can reach), the
 robot falls back to a random bounce, so an episode always ends by the goal or
-the time limit.
+the time limit; under motion noise the plan starts again after WALL_MEMORY steps of it.
 """
 
 from __future__ import annotations
@@ -38,6 +44,8 @@ from sweep_env.sensors import CLOSE, FAR, decode_obs
 FORWARD, LEFT, RIGHT = 0, 1, 2
 BUMPED, GUESSED = -1, -2  # the two kinds of blocked in a planner's map
 EXPLORE = 3  # hops past the first off its trail a backtracking path may make when nothing next to it is left
+MAX_SLACK = 3  # px: the most a cell may lie off a visited one and still count as on the trail (motion noise)
+WALL_MEMORY = 100  # steps a walled move stays walled under motion noise
 Cell = tuple[int, int]
 Actions = Generator[int, None, Any]
 
@@ -111,6 +119,7 @@ class Planner:
             self._limits[h] = (kc, kf)
         self.seed = seed
         self.rng = random.Random(seed)
+        self.slack = 0  # per episode (begin_episode); 0 until a move lands off its lattice target
 
     @classmethod
     def for_config(cls, cfg: Any, seed: int | None = None, **kwargs: Any) -> Planner:
@@ -129,11 +138,13 @@ class Planner:
         self.origin = (math.floor(x), math.floor(y))
         self.map = Canvas()
         self.visited: set[Cell] = set()
-        self.bumps = 0
+        self.slack = 0  # the farthest a move has landed from its lattice target (px, Chebyshev), up to MAX_SLACK
+        self.trail: set[Cell] = set()  # cells within `slack` of a visited one: what paths go through
+        self.bumps = self.backtracks = 0  # this episode's (a plan counts its backtracks)
         self.t = 0  # steps this episode
         self.recent: dict[Cell, int] = {}  # visited cells bumped into lately: another robot stood there
         self.moved: set[tuple[Cell, int]] = set()  # moves (from, heading) made, and their reverses
-        self.walled: set[tuple[Cell, int]] = set()  # moves into a visited cell that bumped: not taken again
+        self.walled: dict[tuple[Cell, int], int] = {}  # moves that bumped -> the step: not taken again (walls())
         self._observe(obs)
         self._actions = self._run()
         self._fresh = True  # begin_episode has seen the first observation
@@ -154,17 +165,21 @@ class Planner:
         raise NotImplementedError
 
     def _run(self) -> Actions:
-        yield from self.plan()
-        while True:  # nothing left in reach: bounce at random until the episode ends
-            advanced = True
-            while advanced and self.forward_reading() < CLOSE:
-                before = self.pos
-                yield FORWARD
-                # Under motion_noise a move can be blocked where the front reads free: the noisy segment crosses
-                # a cell beside the lattice's that the body cannot enter. Pushing on would never end.
-                advanced = self.pos != before
-            for _ in range(self.rng.randint(1, 7)):
-                yield LEFT
+        while True:
+            yield from self.plan()
+            # Nothing left in reach: bounce at random until the episode ends. Under motion noise the walls
+            # expire (walls()), so after WALL_MEMORY steps the plan starts again from where the robot is.
+            ended = self.t
+            while not self.slack or self.t - ended < WALL_MEMORY:
+                advanced = True
+                while advanced and self.forward_reading() < CLOSE:
+                    before = self.pos
+                    yield FORWARD
+                    # Under motion noise a move that reads free can be blocked (drift ends it where the body
+                    # cannot be): pushing on could last.
+                    advanced = self.pos != before
+                for _ in range(self.rng.randint(1, 7)):
+                    yield LEFT
 
     # ------------------------------------------------------------ pose and map
     def _observe(self, obs: dict[str, Any]) -> None:
@@ -179,10 +194,17 @@ class Planner:
         m.swept[self._fp_y + py + o, self._fp_x + px + o] = True
         if m.known[py + o, px + o] != 1:
             self._free(np.array([px]), np.array([py]))
-        self.visited.add(self.pos)
+        if self.pos not in self.visited:
+            self.visited.add(self.pos)
+            self._trail(self.pos)
         h = self.heading
         for d, reading in zip((h, (h + 2) % 8, (h - 2) % 8), self.readings[:3], strict=True):
             self._read(d, reading)
+
+    def _trail(self, c: Cell) -> None:
+        """Put the cells within ``slack`` of visited cell ``c`` on the trail."""
+        s = self.slack
+        self.trail.update((c[0] + dx, c[1] + dy) for dx in range(-s, s + 1) for dy in range(-s, s + 1))
 
     def _read(self, d: int, reading: int) -> None:
         """What one sensor's reading tells of the centres along its ray (exact free cells, a likely blocked one)."""
@@ -193,7 +215,9 @@ class Planner:
         o, a = self.map.off, self.map.known
         j = np.arange(1, first)
         line = a[py + o + dy * j, px + o + dx * j]
-        new = j[(line != 1) & (line != BUMPED)]  # a bump outranks a reading
+        # A free reading clears a guess, and under motion noise (slack > 0) a bump's too: drift, not the cell, may
+        # have blocked that move. Noise-free, a bump stays: the body met something on the way to that cell.
+        new = j[line != 1] if self.slack else j[(line != 1) & (line != BUMPED)]
         if new.size:
             self._free(px + dx * new, py + dy * new)
         if reading == CLOSE:  # the footprint touches within kc steps; an obstacle spanning 2r + 1 steps blocks kc
@@ -257,26 +281,42 @@ class Planner:
             yield LEFT if (h - self.heading) % 8 <= 4 else RIGHT
 
     def go(self, h: int) -> Generator[int, None, bool]:
-        """Face ``h`` and move forward once; True if the robot moved. A bump marks the target blocked, or, if
-        the robot has been there, the move walled (see the module docstring)."""
+        """Face ``h`` and move forward once; True if the robot moved. A walled move is not tried (False at once).
+        A bump walls the move and guesses the target blocked, unless the robot has made that move before (then
+        another robot stood there; see the module docstring)."""
+        before = self.pos
+        if (before, h) in self.walls():
+            return False
         yield from self.turn_to(h)
-        goal, before = self.target(h), self.pos
+        goal = self.target(h)
         yield FORWARD
         if self.pos == before:
             self.bumps += 1
-            if goal in self.visited:
-                if (before, h) in self.moved:  # it was free: something that moves stood there (another robot)
-                    self.recent[goal] = self.t
-                else:  # free, but not along this move: an obstacle between the two
-                    self.walled.add((before, h))
-            else:
+            if (before, h) in self.moved:  # it was free: something that moves stood there (another robot)
+                self.recent[goal] = self.t
+                return False
+            self.walled[(before, h)] = self.t
+            if goal not in self.trail:
                 self.map.ensure(goal[0], goal[1], 1)
                 self.map.known[goal[1] + self.map.off, goal[0] + self.map.off] = BUMPED
             return False
         self.moved.add((before, h))
         if self.pos == goal:  # a noise-free move: the way back checks the same cells
             self.moved.add((goal, (h + 4) % 8))
+        else:  # motion noise: the lattice's moves land near, not on, visited cells; paths allow for that
+            miss = min(max(abs(self.pos[0] - goal[0]), abs(self.pos[1] - goal[1])), MAX_SLACK)
+            if miss > self.slack:
+                self.slack = miss
+                for c in self.visited:
+                    self._trail(c)
         return True
+
+    def walls(self) -> set[tuple[Cell, int]] | dict[tuple[Cell, int], int]:
+        """The walled moves in force: all of them, or under motion noise (``slack`` > 0, where a bump may be
+        drift's, and the same cell is a different position next time) those of the last WALL_MEMORY steps."""
+        if not self.slack:
+            return self.walled
+        return {m for m, t in self.walled.items() if self.t - t <= WALL_MEMORY}
 
     def passable(self, c: Cell) -> bool:
         """Whether a path may go through visited cell ``c``: not if the robot bumped into it in the last 20 steps."""
@@ -294,6 +334,7 @@ class Planner:
         start = self.pos
         if start in goals:
             return []
+        walled = self.walls()
         prev: dict[Cell, tuple[Cell, int] | None] = {start: None}
         frontier = [start]
         while frontier:
@@ -301,7 +342,7 @@ class Planner:
             for c in frontier:
                 for h in headings:
                     q = (c[0] + self.moves[h][0], c[1] + self.moves[h][1])
-                    if q in prev or (c, h) in self.walled:
+                    if q in prev or (c, h) in walled:
                         continue
                     if q in goals:
                         prev[q] = (c, h)
@@ -353,7 +394,7 @@ class Planner:
         found: dict[int, tuple[Cell, int]] = {}  # pass -> its cheapest end state
         seen: dict[Cell, bool] = {}  # cells already tested against the passes: whether a path may explore them
         least = min(t.gain for t in passes)
-        moves, visited, status_of, walled = self.moves, self.visited, self.status, self.walled
+        moves, on_trail, status_of, walled = self.moves, self.trail, self.status, self.walls()
         while queue:
             g, state, off = queue.popleft()
             if g > cost[state]:
@@ -362,8 +403,10 @@ class Planner:
             ng = g + 1
             nexts = [((c, (h + 1) % 8), None, off), ((c, (h - 1) % 8), None, off)]
             q = (c[0] + moves[h][0], c[1] + moves[h][1])
-            if q in visited:
-                if self.passable(q) and (c, h) not in walled:
+            if (c, h) in walled:
+                pass  # a move that bumped is never taken again, into a visited cell or not
+            elif q in on_trail:
+                if self.passable(q):
                     nexts.append(((q, h), h, 0))
             elif off <= explore:
                 status = status_of(q)

@@ -87,7 +87,7 @@ class SpiralSTC(Planner):
 
     # ------------------------------------------------------------ the tree
     def plan(self) -> Actions:
-        self.anchor, self.backtracks = self.pos, 0
+        self.anchor = self.pos
         while True:
             old: set[Cell] = set()  # mega-cells this lattice's trees have entered
             while True:
@@ -95,7 +95,7 @@ class SpiralSTC(Planner):
                 # Backtracking, as on-line STC's successors do: to the nearest mega-cell of this lattice that no
                 # tree has entered, over visited subcells; a new tree grows from there.
                 goals = self.unreached(old)
-                path = self.route(goals, self.visited, AXES) if goals else None
+                path = self.route(goals, self.trail, AXES) if goals else None
                 if path is None:
                     break
                 self.backtracks += 1
@@ -191,7 +191,7 @@ class SpiralSTC(Planner):
                 break
         if self.here() == target:
             return True
-        path = self.route({self.pixel(target)}, self.visited, AXES)
+        path = self.route({self.pixel(target)}, self.trail, AXES)
         if path is None:
             return False
         return (yield from self.follow(path))
