@@ -67,8 +67,10 @@ def preset_table() -> str:
 
 def agent_table() -> str:
     """Every agent the comparison and the reproduction know (baselines.experiments.registry)."""
-    rows = ["| agent | kind | what it is |", "| --- | --- | --- |"]
-    rows += [f"| `{e.name}` | {e.kind} | {_cell(e.description)} |" for e in REGISTRY.values()]
+    rows = ["| agent | kind | what it is | how it acts when frozen |", "| --- | --- | --- | --- |"]
+    rows += [
+        f"| `{e.name}` | {e.kind} | {_cell(e.description)} | {_cell(e.evaluation_policy)} |" for e in REGISTRY.values()
+    ]
     return "\n".join(rows) + "\n"
 
 

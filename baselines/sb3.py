@@ -136,8 +136,10 @@ class SB3Agent:
         return int(self.model.num_timesteps)
 
     def seed_actions(self, seed: int) -> None:
-        """Seed the RNGs ``act`` draws from (SB3's ``predict`` uses the global ones)."""
+        """Seed the RNGs ``act`` draws from: SB3's ``predict`` uses the global ones (numpy for DQN's epsilon,
+        torch for PPO's sampling) and, for DQN's random actions, the action space's own."""
         seed_everything(seed)
+        self.model.action_space.seed(seed)
 
     def save(self, path: str | PathLike[str]) -> None:
         """SB3's own zip format (holds pickles: load only files you trust)."""

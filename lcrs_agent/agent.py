@@ -39,7 +39,9 @@ class LCRSAgent:
         self.config = config if config is not None else LCRSConfig()
         self.n_states, self.n_actions = n_states, n_actions
         cfg = self.config
-        self.macros = MacroSet(n_states, n_actions, cfg.max_length, cfg.initial_q, cfg.max_macros_per_state)  # Step 0
+        self.macros = MacroSet(  # Step 0
+            n_states, n_actions, cfg.max_length, cfg.initial_q, cfg.max_macros_per_state, cfg.copy_primitives
+        )
         self.rng = random.Random(seed)
         self.history: deque[Experience] = deque(maxlen=self.config.history_size)  # H_u, eq. (10)
         self.u = 0  # macro time steps so far: eq. (19) updates

@@ -44,6 +44,10 @@ class LCRSConfig:
     max_macros_per_state: int | None = None
     """Cap on the size of M(s): a new m3 for a full M(s) is not kept (combinations still are). None: no cap,
     as in the paper, where the macro count keeps growing (benchmarks/train_speed.py)."""
+    copy_primitives: bool = False
+    """Step 3 of generation never combines into a Step-0 macro: where the paper sets m1 <- ((s1, a1), M1 u {m2})
+    for a length-1 m1, add that macro to M(s1) as a new one and leave the primitive rule childless (the
+    ``lcrs_copycombine`` variant; docs/lcrs.md, "The trap"). False: the paper's in-place combination."""
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -58,6 +62,8 @@ class LCRSConfig:
             raise ValueError(f"macros must be True or False, got {self.macros!r}")
         set_(self, "max_repeats", check_int("max_repeats", self.max_repeats, 0, 1_000_000))
         set_(self, "initial_q", check_real("initial_q", self.initial_q, -1e6, 1e6))
+        if not isinstance(self.copy_primitives, bool):
+            raise ValueError(f"copy_primitives must be True or False, got {self.copy_primitives!r}")
         if self.max_macros_per_state is not None:
             cap = check_int("max_macros_per_state", self.max_macros_per_state, 1, 1_000_000)
             set_(self, "max_macros_per_state", cap)

@@ -62,16 +62,25 @@ class MacroSet:
 
     Step 0: one length-1 macro per (state, action). Generation (Step 3) either
     combines m2 into m1 or adds m3 = ((s1, a1), {m2}) to M(s1); anything that
-    would be longer than ``max_length`` (L_max), or cyclic, is not kept.
+    would be longer than ``max_length`` (L_max), or cyclic, is not kept. With
+    ``copy_primitives`` a Step-0 m1 is never combined into: the combination
+    is added to M(s1) as m3 instead (the ``lcrs_copycombine`` variant).
     """
 
     def __init__(
-        self, n_states: int, n_actions: int, max_length: int, initial_q: float = 0.0, max_per_state: int | None = None
+        self,
+        n_states: int,
+        n_actions: int,
+        max_length: int,
+        initial_q: float = 0.0,
+        max_per_state: int | None = None,
+        copy_primitives: bool = False,
     ) -> None:
         self.n_states = n_states
         self.n_actions = n_actions
         self.max_length = max_length
         self.max_per_state = max_per_state
+        self.copy_primitives = copy_primitives
         self.macros: list[Macro] = []
         self.by_state: list[list[Macro]] = [[] for _ in range(n_states)]
         for s in range(n_states):
@@ -90,6 +99,10 @@ class MacroSet:
     def primitive(self, state: int, action: int) -> Macro:
         """The Step 0 macro ((state, action), {})."""
         return self.macros[state * self.n_actions + action]
+
+    def is_primitive(self, m: Macro) -> bool:
+        """Whether ``m`` is a Step 0 macro (made first, ids 0 .. states x actions - 1)."""
+        return m.id < self.n_states * self.n_actions
 
     def __len__(self) -> int:
         return len(self.macros)
@@ -132,7 +145,8 @@ class MacroSet:
     def combine_or_add(self, m1: Macro, m2: Macro, q3: float) -> str:
         """Step 3 of generation. Returns 'combined', 'added', or 'rejected: <why>'."""
         s2 = m2.state
-        if s2 not in m1.children:  # condition (16): no child of m1 has state s2
+        keep_rule = self.copy_primitives and self.is_primitive(m1)  # the variant: add the combination as m3
+        if s2 not in m1.children and not keep_rule:  # condition (16): no child of m1 has state s2
             if self.reaches(m2, m1):
                 return "rejected: cycle"  # m1 would reach itself: |m1| infinite (eq. 7)
             new_len = max(m1.length, m2.length + 1)
@@ -147,7 +161,8 @@ class MacroSet:
                 self.macros[mid].length = length
             return "combined"
         # (16) fails: m1 already has a child of state s2 (possibly m2 itself). The paper adds
-        # m3 = ((s1, a1), {m2}) to M(s1); only an exact copy of an existing macro is refused.
+        # m3 = ((s1, a1), {m2}) to M(s1); only an exact copy of an existing macro is refused. (With
+        # copy_primitives a Step-0 m1 comes here too: m3 is the combination, m1 stays childless.)
         if m2.length + 1 > self.max_length:
             return "rejected: longer than L_max"
         if self.max_per_state is not None and len(self.by_state[m1.state]) >= self.max_per_state:

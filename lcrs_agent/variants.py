@@ -29,6 +29,8 @@ class VariantSpec:
     max_repeats: int
     belief: bool = False
     """alpha from a belief over the noisy swept flag (:class:`lcrs_agent.belief.BeliefFlag`)."""
+    config: tuple[tuple[str, Any], ...] = ()
+    """LCRSConfig fields the variant sets (``lcrs_copycombine``: ``copy_primitives=True``)."""
 
 
 VARIANTS: dict[str, VariantSpec] = {
@@ -40,6 +42,14 @@ VARIANTS: dict[str, VariantSpec] = {
         VariantSpec("sarsa", False, False, "sarsa: 27 states, per-step SARSA on primitive rules", 0),
         VariantSpec(
             "lcrs_robust", True, True, "LCRS on a belief over alpha under swept_flip_prob (lcrs_agent.belief)", 2, True
+        ),
+        VariantSpec(
+            "lcrs_copycombine",
+            True,
+            True,
+            "LCRS whose Step 3 never combines into a Step-0 macro: it adds a copy (docs/lcrs.md, the trap)",
+            2,
+            config=(("copy_primitives", True),),
         ),
     )
 }
@@ -64,7 +74,13 @@ def variant_config(name: str, **overrides: Any) -> LCRSConfig:
             f"macros={overrides['macros']!r} contradicts variant {name!r}, which has macros={spec.macros}; "
             "choose another variant instead"
         )
-    return LCRSConfig(**{"max_repeats": spec.max_repeats, **overrides, "macros": spec.macros})
+    fixed = dict(spec.config)
+    clash = [k for k in fixed if k in overrides and overrides[k] != fixed[k]]
+    if clash:
+        raise ValueError(
+            f"{clash[0]}={overrides[clash[0]]!r} contradicts variant {name!r}, which sets {fixed[clash[0]]!r}"
+        )
+    return LCRSConfig(**{"max_repeats": spec.max_repeats, **overrides, **fixed, "macros": spec.macros})
 
 
 def make_variant_env(name: str, **env_kwargs: Any) -> gym.Env:

@@ -90,6 +90,22 @@ def test_sb3_trains_a_tiny_budget_and_evaluates(algo, tmp_path, monkeypatch):
     assert [p.name for p in scratch.iterdir() if p.name.startswith(("SB3-", "sb3-log"))] == []  # no log folders
 
 
+def test_seed_actions_makes_sb3_actions_reproducible():
+    """DQN's evaluation is epsilon-greedy (epsilon 0.04): its random actions come from the action space's own RNG,
+    which seed_actions reseeds too; PPO samples its policy from torch's."""
+    pytest.importorskip("stable_baselines3")
+    from baselines.sb3 import SB3Agent
+
+    for algo, extra in (("dqn", {"exploration_final_eps": 0.5}), ("ppo", {})):
+        agent = SB3Agent(algo, gym.make("SweepField-v0", layout_seed=0, **TINY), seed=0, **extra)
+        agent.learn(300)  # DQN's epsilon is its schedule's end, 0.5 here, only after training
+        runs = []
+        for _ in range(2):
+            agent.seed_actions(7)
+            runs.append([agent.act(s % 54) for s in range(400)])
+        assert runs[0] == runs[1] and len(set(runs[0])) == 3
+
+
 def test_protocol_errors():
     with pytest.raises(ValueError, match="unknown agent 'a2c'"):
         entry("a2c")
@@ -97,26 +113,9 @@ def test_protocol_errors():
         run_trial("random", 0, 1, {"layout_seed": 3})
     with pytest.raises(ValueError, match="needs budget_steps"):
         run_trial("dqn", 0, 1, TINY)
-    assert set(REGISTRY) == {
-        "lcrs",
-        "lcrs_shared",
-        "lcrs_theta_local",
-        "lcrs_theta_schedule",
-        "lcrs_robust",
-        "sarsa_s",
-        "sarsa_m",
-        "sarsa",
-        "heuristic",
-        "random_bounce",
-        "random",
-        "ba_star",
-        "spiral_stc",
-        "dqn",
-        "ppo",
-        "ppo_egocentric",
-        "ppo_vector",
-        "ppo_vector_egocentric",
-    }
+    kinds = {"lcrs", "fixed", "planner", "sb3", "vector"}
+    for name, e in REGISTRY.items():  # derived from the registry: an agent a user adds keeps this green
+        assert entry(name) is e and e.name == name and e.kind in kinds and e.description
 
 
 def test_trial_uses_layout_seed_i_and_agent_seed_i():

@@ -424,3 +424,65 @@ def test_lcrs_learns_frozen_lake_with_a_temperature_that_fits_its_rewards():
     assert example.learn_frozen_lake(0.1, 1000, seed=0) == (1.0, 1.0)
     assert example.learn_frozen_lake(0.1, 1000, seed=1)[1] >= 0.9
     assert example.learn_frozen_lake(0.5, 1000, seed=0)[1] < 0.5  # what docs/lcrs.md warns of
+
+
+def test_copy_primitives_adds_the_combination_and_leaves_the_step0_rule_childless():
+    ms = MacroSet(3, 2, max_length=8, copy_primitives=True)
+    m1, m2, mx = ms.primitive(0, 0), ms.primitive(1, 0), ms.primitive(2, 0)
+    assert ms.combine_or_add(m1, m2, 1.5) == "added"  # the paper would combine in place here
+    m3 = ms.macros[-1]
+    assert m1.children == {} and (m3.state, m3.action, m3.children, m3.q, m3.length) == (0, 0, {1: m2}, 1.5, 2)
+    assert ms.combine_or_add(m1, m2, 1.5) == "rejected: duplicate"
+    assert ms.combine_or_add(m3, mx, 0.0) == "combined"  # a generated macro is combined in place, as the paper
+    assert m3.children == {1: m2, 2: mx}
+    _, agent = make_variant("lcrs_copycombine", seed=0, layout_seed=0)
+    assert agent.config.copy_primitives and agent.macros.copy_primitives
+    with pytest.raises(ValueError, match="copy_primitives=False contradicts variant 'lcrs_copycombine'"):
+        make_variant("lcrs_copycombine", agent_config={"copy_primitives": False}, layout_seed=0)
+
+
+def _corner_stay(variant: str) -> tuple[int, list[tuple[int, int]], LCRSAgent]:
+    """Trial 4 of experiment 1 at theta = 100 % (layout 4, seed 4) trained for 61 episodes, then episode 61:
+    the longest run of steps on one cell, the (state, action) pairs of that run, and the agent."""
+    from lcrs_agent.runner import episode_seed
+
+    env, agent = make_variant(variant, seed=4, layout_seed=4, theta=1.0, max_episode_steps=30_000)
+    train(env, agent, 61, seed=4)
+    log: list[tuple[int, int, int]] = []
+
+    class Tap(gym.Wrapper):
+        def reset(self, **kw):
+            out = super().reset(**kw)
+            self.last = out[0]
+            return out
+
+        def step(self, a):
+            cell = self.unwrapped.field.cell[0]
+            out = super().step(a)
+            log.append((self.last, int(a), cell))
+            self.last = out[0]
+            return out
+
+    run_episode(Tap(env), agent, seed=episode_seed(4, 61))
+    cells = np.array([c for *_, c in log])
+    ends = np.concatenate([[0], np.flatnonzero(np.diff(cells)) + 1, [len(cells)]])
+    k = int(np.argmax(np.diff(ends)))
+    return int(ends[k + 1] - ends[k]), [(s, a) for s, a, _ in log[ends[k] : ends[k + 1]]], agent
+
+
+def test_the_trap_of_trial_4_and_the_copycombine_variant_that_has_none():
+    """The absorbing loop of docs/lcrs.md: from episode 61 of trial 4 the robot stands in a corner; every macro of
+    its states 53, 41, 49 is worth -1/(1 - gamma); the rotation rules into the exit state 17 descend to rotations
+    there, so forward is never chosen in 17. lcrs_copycombine, trained the same way, does not get stuck."""
+    stay, steps, agent = _corner_stay("lcrs")
+    assert stay >= 2000
+    assert {s for s, _ in steps} == {53, 41, 17, 49}
+    assert not [a for s, a in steps if s == 17 and a == 0]  # never forward in the exit state
+    for s in (53, 41, 49):
+        assert all(m.q == pytest.approx(-1 / (1 - GAMMA), abs=1e-3) for m in agent.macros.candidates(s))
+    ms = agent.macros
+    for s, turn in ((41, 1), (49, 2)):  # the only ways into 17: rotation rules with a rotation child there
+        child = ms.primitive(s, turn).children[17]
+        assert child.action == turn and child in ms.candidates(17)
+    stay, _, _ = _corner_stay("lcrs_copycombine")
+    assert stay < 200

@@ -16,10 +16,11 @@ import pytest
 from baselines.experiments import jobs
 from baselines.experiments.compare import compare_specs
 from baselines.experiments.jobs import Executor, RunSpec, execute
-from baselines.experiments.plan import FIG5_MARKS, QUICK, Plan, fig5_ratio, plan_runs, spearman, steps_to_marks
+from baselines.experiments.plan import FIG5_MARKS, QUICK, Plan, fig5_ratio, plan_runs, steps_to_marks
 from baselines.experiments.protocol import TrialRecord, window_mean
 from baselines.experiments.report import build_report
 from baselines.experiments.reproduce import reproduce
+from baselines.experiments.stats import spearman
 
 TINY_ENV = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25), "max_episode_steps": 3000}
 TINY = Plan(
@@ -27,6 +28,7 @@ TINY = Plan(
     trials=2,
     episodes=4,
     thetas=(0.0, 0.5, 1.0),
+    variant_thetas=(0.0, 1.0),
     deep_trials=1,
     deep_steps=1500,
     deep_long_agents=("ppo_vector",),
@@ -158,13 +160,14 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     monkeypatch.setattr(jobs, "_job", no_work)
     reproduce(out, TINY, workers=1, ray=None, progress=False)
     timing = json.loads((out / "timing.json").read_text())
-    # paper: 6 LCRS, 6 more variants (LCRS at 100 % is shared), 2 x (2 heuristics + 2 planners); deep: dqn and
+    # paper: 6 LCRS, 6 more variants (LCRS at 100 % is shared), 2 x (2 heuristics + 2 planners), lcrs_copycombine
+    # at 2 thetas x 2 trials; deep: dqn and
     # ppo on 1500 steps, ppo_vector on 20 x that;
     # sensitivity: the default reading's runs are experiments 1-3's, the other reading's 3 + 3 + RandomBounce are new;
     # multi: teams of one are experiments 1-3's runs, teams of two new; generalize: 2 learners and 1 planner;
     # adaptive: 2 designs x 2 trials; noise: 3 agents x 3 settings x 1 trial, of which lcrs and random_bounce
     # without noise are experiment 1-3's.
-    assert [t["new_runs"] for t in timing] == [20, 3, 7, 2, 3, 4, 7] + [0] * 7
+    assert [t["new_runs"] for t in timing] == [24, 3, 7, 2, 3, 4, 7] + [0] * 7
 
     text = build_report(out, tmp_path / "docs")
     for fig in (

@@ -104,9 +104,14 @@ class Plan:
     """What a reproduction runs. ``FULL`` is the paper's protocol; ``QUICK`` a first look."""
 
     name: str = "full"
-    trials: int = 10
+    trials: int = 20
+    """Trials of experiments 1-3 and 7 (trial i: layout seed i, agent seed i): 20, so that no one trial moves
+    a verdict (the paper ran 10)."""
     episodes: int = 200
     thetas: tuple[float, ...] = tuple(round(0.05 * i, 2) for i in range(21))
+    variant_agents: tuple[str, ...] = ("lcrs_copycombine",)
+    """Experiment 1's extra curves: LCRS variants that change one rule of the paper, at ``variant_thetas``."""
+    variant_thetas: tuple[float, ...] = tuple(round(0.1 * i, 1) for i in range(11))
     deep_trials: int = 3
     deep_steps: int | None = None
     """SB3 budget per trial; None: the steps of the LCRS (theta = 100 %) run of the same trial."""
@@ -153,7 +158,7 @@ class Plan:
     gen_max_steps: int = 20_000
 
     def __post_init__(self) -> None:
-        for name in ("multi_agents", "adaptive_agents", "noise_agents", "gen_learners", "gen_fixed"):
+        for name in ("variant_agents", "multi_agents", "adaptive_agents", "noise_agents", "gen_learners", "gen_fixed"):
             for a in getattr(self, name):
                 try:
                     entry(a)
@@ -214,6 +219,8 @@ class Plan:
             k: tuple(d[k])
             for k in (
                 "thetas",
+                "variant_agents",
+                "variant_thetas",
                 "readings",
                 "sens_thetas",
                 "multi_agents",
@@ -239,6 +246,7 @@ QUICK = Plan(
     trials=2,
     episodes=60,
     thetas=(0.0, 0.5, 1.0),
+    variant_thetas=(0.0, 1.0),
     deep_trials=2,
     deep_steps=20_000,
     deep_long_agents=(),
@@ -374,6 +382,9 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
     paper: list[tuple[str, RunSpec]] = []
     for theta in plan.thetas:
         paper += [(f"exp1 theta={theta:.2f}", lcrs_spec(plan, theta, t)) for t in range(plan.trials)]
+    for v in plan.variant_agents:
+        for theta in plan.variant_thetas:
+            paper += [(f"exp1 {v} theta={theta:.2f}", lcrs_spec(plan, theta, t, v)) for t in range(plan.trials)]
     for v in VARIANTS:
         paper += [(f"exp2 {v}", lcrs_spec(plan, 1.0, t, v)) for t in range(plan.trials)]
     for h in HEURISTICS + PLANNERS:
@@ -438,20 +449,3 @@ def fig5_ratio(high: list[TrialRecord], low: list[TrialRecord], lo: int, hi: int
 
     a, b = mean_marks(high), mean_marks(low)
     return {m: a[m] / b[m] for m in FIG5_MARKS}
-
-
-def spearman(x: list[float], y: list[float]) -> float:
-    """Spearman rank correlation (no ties expected in x; ties in y get average ranks)."""
-
-    def ranks(v: list[float]) -> np.ndarray:
-        v = np.asarray(v, dtype=float)
-        order = np.argsort(v, kind="stable")
-        r = np.empty(len(v))
-        r[order] = np.arange(len(v), dtype=float)
-        for val in np.unique(v):
-            idx = v == val
-            r[idx] = r[idx].mean()
-        return r
-
-    rx, ry = ranks(x), ranks(y)
-    return float(np.corrcoef(rx, ry)[0, 1])

@@ -35,6 +35,13 @@ class AgentEntry:
     """SweepField-v0 keywords the agent brings (the adaptive-theta LCRS: its ``theta_mode``)."""
     revision: int = 0
     """Bump when a change to this agent alone alters its results: its runs get new keys, the others keep theirs."""
+    acting: str = ""
+    """How it chooses actions when frozen (evaluation); empty: its kind's way (:data:`ACTING`)."""
+
+    @property
+    def evaluation_policy(self) -> str:
+        """How it acts in a frozen evaluation: its own ``acting``, else its kind's."""
+        return self.acting or ACTING[self.kind]
 
     @property
     def learns_on_budget(self) -> bool:
@@ -46,6 +53,16 @@ class AgentEntry:
         """An agent that learns (LCRS variants and the deep learners), rather than a fixed policy or planner."""
         return self.kind == "lcrs" or self.learns_on_budget
 
+
+ACTING = {
+    "lcrs": "samples eq. (8)'s softmax (tau = 0.5) over its macros, from its own RNG",
+    "fixed": "its fixed rule",
+    "planner": "its plan, deterministic (the fallback bounce turns from its own RNG)",
+    "sb3": "samples its policy (SB3's predict, deterministic=False)",
+    "vector": "samples its policy (its own torch generator)",
+}
+"""How each kind of agent acts when frozen; every stochastic choice draws from an RNG that ``seed_actions`` (or
+the agent's seed) sets, so evaluations are reproducible."""
 
 REGISTRY: dict[str, AgentEntry] = {
     e.name: e
@@ -70,9 +87,20 @@ REGISTRY: dict[str, AgentEntry] = {
         AgentEntry("sarsa_s", "lcrs", "sarsa_s", "SARSA, 54 states, no macros"),
         AgentEntry("sarsa_m", "lcrs", "sarsa_m", "SARSA with macros, 27 states (no alpha)"),
         AgentEntry("sarsa", "lcrs", "sarsa", "SARSA, 27 states, no macros"),
+        AgentEntry(
+            "lcrs_copycombine", "lcrs", "lcrs_copycombine", "LCRS, Step 3 combines into a copy of a primitive rule"
+        ),
         AgentEntry("heuristic", "fixed", lambda seed: Heuristic(), "paper's rule: obstacle in front -> left"),
-        AgentEntry("random_bounce", "fixed", lambda seed: RandomBounce(seed=seed), "forward, random turn at obstacles"),
-        AgentEntry("random", "fixed", lambda seed: RandomPolicy(seed=seed), "uniform random actions"),
+        AgentEntry(
+            "random_bounce",
+            "fixed",
+            lambda seed: RandomBounce(seed=seed),
+            "forward, random turn at obstacles",
+            acting="its rule; the turns from its own RNG",
+        ),
+        AgentEntry(
+            "random", "fixed", lambda seed: RandomPolicy(seed=seed), "uniform random actions", acting="uniform, own RNG"
+        ),
         # revision 1: backtracking past the fringe of the swept area; guessed obstacles a reading clears;
         # Spiral-STC's backtracking to new trees and lattices. ba_star revision 2: robot-wide lanes by default.
         # ba_star 3, spiral_stc 2: backtracking counts only what an unknown point adds of known field.
@@ -83,7 +111,13 @@ REGISTRY: dict[str, AgentEntry] = {
             "ba_star", "planner", BAStar, "on-line BA*: boustrophedon + backtracking (knows its pose)", revision=5
         ),
         AgentEntry("spiral_stc", "planner", SpiralSTC, "on-line Spiral-STC (knows its pose)", revision=4),
-        AgentEntry("dqn", "sb3", "dqn", "Stable-Baselines3 DQN"),
+        AgentEntry(
+            "dqn",
+            "sb3",
+            "dqn",
+            "Stable-Baselines3 DQN",
+            acting="epsilon-greedy on its Q-network, epsilon = 0.04 (its schedule's end; SB3's predict)",
+        ),
         AgentEntry("ppo", "sb3", "ppo", "Stable-Baselines3 PPO"),
         AgentEntry("ppo_egocentric", "sb3", "ppo_egocentric", "SB3 PPO, MultiInputPolicy on obs_mode='egocentric'"),
         AgentEntry("ppo_vector", "vector", "features", "CleanRL-style PPO on the vector env, obs_mode='features'"),

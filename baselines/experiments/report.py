@@ -34,12 +34,12 @@ from baselines.experiments.plan import (
     noise_settings,
     noise_spec,
     plan_runs,
-    spearman,
     team_spec,
 )
 from baselines.experiments.plots import plot_coverage_curves, plot_step_curves, save_figure
 from baselines.experiments.protocol import TrialRecord, window_mean
 from baselines.experiments.registry import REGISTRY
+from baselines.experiments.stats import spearman
 from sweep_env.files import read_json, write_bytes, write_text
 
 PAPER_ORDER = sorted(PAPER_TABLE4, key=PAPER_TABLE4.get)
