@@ -1,4 +1,4 @@
-"""The tables of the documentation site that come from the code: keywords, presets, agents.
+"""The tables of the documentation site that come from the code: keywords, presets, agents, verdict rules.
 
 ``python -m baselines.doctables docs/generated`` writes them as Markdown; the site includes those files, and
 tests/test_docs.py checks that the files in docs/generated/ are what this module writes now.
@@ -74,7 +74,21 @@ def agent_table() -> str:
     return "\n".join(rows) + "\n"
 
 
-TABLES = {"keywords.md": keyword_table, "presets.md": preset_table, "agents.md": agent_table}
+def rule_table() -> str:
+    """Each claim's verdict rule (baselines.experiments.verdicts.RULES), one row each."""
+    from baselines.experiments.verdicts import RULES
+
+    rows = ["| claim | the rule that decides it |", "| --- | --- |"]
+    rows += [f"| {claim} | {_cell(rule)} |" for claim, rule in RULES.items()]
+    return "\n".join(rows) + "\n"
+
+
+TABLES = {
+    "keywords.md": keyword_table,
+    "presets.md": preset_table,
+    "agents.md": agent_table,
+    "verdict_rules.md": rule_table,
+}
 
 
 def write_all(folder: str | Path) -> list[Path]:

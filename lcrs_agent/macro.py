@@ -9,7 +9,7 @@ class Macro:
     """A macro action: the rule (state, action) and children M, indexed by their state.
 
     Step 4 of application needs "the child whose state part equals s'" (the
-    paper says action part; NOTES.md), and a macro holds at most one child per
+    paper says action part; docs/paper-notes.md), and a macro holds at most one child per
     state, so ``children`` maps state -> child: the lookup is O(1). Children
     are shared references, not copies: one macro can be the child of many.
     """

@@ -61,7 +61,7 @@ SENSOR_MODELS = ("band", "ray")
 
 @dataclass(frozen=True)
 class SweepConfig:
-    """Parameters of the sweeping task (paper section IV; NOTES.md for the open ones).
+    """Parameters of the sweeping task (paper section IV; docs/paper-notes.md for the open ones).
 
     Lengths are in pixels (raster cells). Every field is validated at
     construction and a bad value raises ``ValueError`` naming the parameter

@@ -41,7 +41,7 @@ class ScriptedEnv(gym.Env):
 
 
 def fig2_agent(**cfg) -> LCRSAgent:
-    """The four macros of Fig. 2 (NOTES.md reading), one action so selection is deterministic."""
+    """The four macros of Fig. 2 (the reading of docs/paper-notes.md), one action so selection is deterministic."""
     agent = LCRSAgent(4, 1, LCRSConfig(macros=False, **cfg), seed=0)
     ms = agent.macros
     m_i, m_j, m_k, m_l = (ms.primitive(s, 0) for s in (S_I, S_J, S_K, S_L))

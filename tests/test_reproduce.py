@@ -18,7 +18,7 @@ from baselines.experiments.compare import compare_specs
 from baselines.experiments.jobs import Executor, RunSpec, execute
 from baselines.experiments.plan import FIG5_MARKS, QUICK, Plan, fig5_ratio, plan_runs, steps_to_marks
 from baselines.experiments.protocol import TrialRecord, window_mean
-from baselines.experiments.report import build_report
+from baselines.experiments.report import STAT_HEAD, build_report
 from baselines.experiments.reproduce import reproduce
 from baselines.experiments.stats import spearman
 
@@ -81,8 +81,8 @@ def test_steps_to_each_sweeping_rate_on_a_hand_made_trace():
         trace([{m: int(100 * m) for m in FIG5_MARKS}], [80]),
         trace([{m: 3 * int(100 * m) for m in FIG5_MARKS}], [240]),
     ]
-    ratio = fig5_ratio(high, low, 0, 1)  # 2x against the mean of 1x and 3x
-    assert all(r == pytest.approx(1.0) for r in ratio.values())
+    ratio = fig5_ratio(high, low, 0, 1)  # 2x against the IQM of 1x and 3x (two scores: their mean)
+    assert len(ratio) == len(FIG5_MARKS) and all(r[0] == pytest.approx(1.0) for r in ratio.values())
 
 
 def test_plan_checks_the_deep_budget_fields_and_old_quick_folders_keep_their_plan(tmp_path):
@@ -190,6 +190,14 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     assert "## Deep RL on more experience than LCRS had" in text and "| ppo_vector | 20 x |" in text
     assert (tmp_path / "docs" / "REPRODUCTION.md").read_text() == text
     assert "have no result yet" not in text
+    # The report opens with its verdict and a line per experiment, then the method; the timings come last.
+    order = ["## Summary", "### Does the paper's claim hold?", "### The experiments", "## Method", "## Experiment 1"]
+    order += ["## Appendix: stage timings"]
+    assert [text.index(h) for h in order] == sorted(text.index(h) for h in order)
+    assert "- **Fig. 4** (steps fall as theta grows): " in text and "IQM over 2 trials [95 % CI]" in text
+    assert f"| theta | {STAT_HEAD} |" in text and "- **Experiment 8** (noise): " in text
+    verdict = (tmp_path / "docs" / "verdict.md").read_text()
+    assert verdict.splitlines()[0].startswith("- **Fig. 4**") and verdict.strip() in text
 
 
 def test_deep_stage_takes_the_budget_of_the_lcrs_run(tmp_path):

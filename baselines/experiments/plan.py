@@ -21,7 +21,7 @@ from baselines.experiments.protocol import TrialRecord
 from baselines.experiments.registry import entry
 from sweep_env.files import read_json
 
-# The paper's own numbers (NOTES.md).
+# The paper's own numbers (docs/paper-notes.md, "The paper's figures").
 PAPER_TABLE4 = {"lcrs": 4490, "sarsa_s": 6000, "sarsa_m": 6360, "sarsa": 7320}
 PAPER_FIG4_MIN = 4470  # mean steps, episodes 100-199, at theta = 100 %
 PAPER_HEURISTICS = 5560  # mean steps, episodes 0-199
@@ -437,15 +437,20 @@ def steps_to_marks(rec: TrialRecord, lo: int, hi: int, marks: tuple[float, ...] 
     return out
 
 
-def fig5_ratio(high: list[TrialRecord], low: list[TrialRecord], lo: int, hi: int) -> dict[float, float]:
-    """Fig. 5: mean steps to reach each S_t for the first runs, divided by that for the second ones.
+def fig5_ratio(
+    high: list[TrialRecord], low: list[TrialRecord], lo: int, hi: int
+) -> dict[float, tuple[float, float, float]]:
+    """Fig. 5: per S_t mark, the IQM over the ``high`` runs of :func:`steps_to_marks` divided by that over the
+    ``low`` runs, with its 95 % CI: (ratio, low, high). A run whose window never reached a mark does not count
+    for it; a mark no run of a side reached is left out."""
+    from baselines.experiments import stats
 
-    Each side is the mean over its runs of :func:`steps_to_marks`.
-    """
-
-    def mean_marks(recs: list[TrialRecord]) -> dict[float, float]:
-        per = [steps_to_marks(r, lo, hi) for r in recs]
-        return {m: float(np.mean([p[m] for p in per])) for m in FIG5_MARKS}
-
-    a, b = mean_marks(high), mean_marks(low)
-    return {m: a[m] / b[m] for m in FIG5_MARKS}
+    per_high = [steps_to_marks(r, lo, hi) for r in high]
+    per_low = [steps_to_marks(r, lo, hi) for r in low]
+    out = {}
+    for m in FIG5_MARKS:
+        a = [p[m] for p in per_high if np.isfinite(p[m])]
+        b = [p[m] for p in per_low if np.isfinite(p[m])]
+        if a and b:
+            out[m] = stats.ratio_of_iqms(a, b)
+    return out
