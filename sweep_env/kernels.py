@@ -17,7 +17,7 @@ from __future__ import annotations
 import functools
 import math
 import warnings
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -28,6 +28,7 @@ try:
     import numba
 except ImportError:  # the fast extra is not installed: the NumPy path only
     numba = None
+numba_prange = range  # numba.prange where numba compiles the loops
 
 BACKENDS = ("auto", "numpy", "numba")
 
@@ -53,6 +54,13 @@ class Tables(NamedTuple):
     nrows: int
     pad: int
     move_length: np.ndarray
+    ego: bool
+    """Whether the envs keep egocentric maps: a sweep then also marks them (``known``, ``blocks4``, ``blocks16``)."""
+    known: np.ndarray
+    """(n, cells) int8: each env's sensed map (observations.EgoBatch.known); a dummy without maps."""
+    blocks4: np.ndarray
+    """(n, 3, rows, columns) int32: the block counts at 4 px per cell (EgoBatch.blocks[4]); a dummy without."""
+    blocks16: np.ndarray
 
 
 AVAILABLE = numba is not None
@@ -101,20 +109,41 @@ def libm_agrees() -> bool:
     )
 
 
-def _sweep(flat_state: np.ndarray, origins: np.ndarray, footprint: np.ndarray, gain: np.ndarray) -> None:
-    """Mark the footprint at each origin swept (state 2); gain[k]: its cells that were unswept (state 1)."""
-    for k in range(origins.shape[0]):
-        gain[k] = _sweep_one(flat_state, origins[k], footprint)
+def _sweep(t: Tables, envs: np.ndarray, cells: np.ndarray, gain: np.ndarray) -> None:
+    """Sweep the footprint of env envs[k] at its cell cells[k]; gain[k]: its cells that were unswept."""
+    for k in range(envs.shape[0]):
+        gain[k] = _sweep_one(t, envs[k], cells[k])
 
 
-def _sweep_one(flat_state: np.ndarray, origin: int, footprint: np.ndarray) -> int:
+def _sweep_one(t: Tables, i: int, cell: int) -> int:
+    """Mark env i's footprint at ``cell`` swept (state 2); return its cells that were unswept (state 1). With
+    egocentric maps each of those is counted swept in its blocks and, if still unknown, marked free
+    (EgoMaps.swept)."""
     g = 0
-    for f in footprint:
+    origin = t.base[i] + cell
+    for f in t.footprint:
         j = origin + f
-        if flat_state[j] == 1:
+        if t.flat_state[j] == 1:
             g += 1
-        flat_state[j] = 2
+            if t.ego:
+                _ego_count(t, i, cell + f, 0)
+                _ego_mark(t, i, cell + f, 1)
+        t.flat_state[j] = 2
     return g
+
+
+def _ego_count(t: Tables, i: int, c: int, channel: int) -> None:
+    """One more cell of ``channel`` (0 swept, 1 obstacle, 2 free: EGO_COUNTS) in env i's blocks holding cell c."""
+    r, col = c // t.stride, c % t.stride
+    t.blocks4[i, channel, r // 4, col // 4] += 1
+    t.blocks16[i, channel, r // 16, col // 16] += 1
+
+
+def _ego_mark(t: Tables, i: int, c: int, value: int) -> None:
+    """Mark cell c of env i's map ``value`` (1 free, 2 obstacle) if it is unknown, and count it (EgoMaps._mark)."""
+    if t.known[i, c] == 0:
+        t.known[i, c] = value
+        _ego_count(t, i, c, 2 if value == 1 else 1)
 
 
 def _blocked(t: Tables, i: int, h: int, c: int) -> bool:
@@ -148,7 +177,7 @@ def _forward(
         x[i] += t.move_dx[h]
         y[i] += t.move_dy[h]
         moved[i] = True
-        gain[i] = _sweep_one(t.flat_state, t.base[i] + c, t.footprint)
+        gain[i] = _sweep_one(t, i, c)
         swept[i] += gain[i]
 
 
@@ -216,8 +245,111 @@ def _forward_noisy(
         x[i], y[i] = nx, ny
         moved[i] = True
         if sweep:
-            gain[i] = _sweep_one(t.flat_state, t.base[i] + end, t.footprint)
+            gain[i] = _sweep_one(t, i, end)
             swept[i] += gain[i]
+
+
+def _ego_sense(
+    t: Tables,
+    envs: np.ndarray,
+    cells: np.ndarray,
+    headings: np.ndarray,
+    steps: np.ndarray,
+    dirs: np.ndarray,
+    bands: np.ndarray,
+    upto: np.ndarray,
+    depth: np.ndarray,
+    dstep: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    band_model: bool,
+    margin: int,
+    blocked: np.ndarray,
+    blocked_base: np.ndarray,
+) -> None:
+    """EgoMaps.sense for env envs[j] at cells[j] facing headings[j], its three readings steps[j] (cell steps):
+    free cells along each sensor's band (or centre line) up to the reading, and the obstacle cells it meets."""
+    h, w = t.nrows, t.stride
+    fp = t.footprint
+    for j in range(envs.shape[0]):
+        i, c = envs[j], cells[j]
+        row, col = c // w, c % w
+        for q in range(3):
+            d = dirs[headings[j], q]
+            k = steps[j, q]
+            room = 1 << 30
+            if dx[d] > 0:
+                room = min(room, w - 1 - margin - col)
+            elif dx[d] < 0:
+                room = min(room, col - margin)
+            if dy[d] > 0:
+                room = min(room, h - 1 - margin - row)
+            elif dy[d] < 0:
+                room = min(room, row - margin)
+            free_to = min(k - 1, depth[d], room)
+            seen = k <= min(depth[d] + 1, room)
+            if band_model:
+                n_free = upto[d, free_to if free_to >= 0 else upto.shape[1] + free_to]  # Python's index -1
+                for m in range(n_free):
+                    _ego_mark(t, i, c + bands[d, m], 1)
+                if seen:
+                    at = c + k * dstep[d]
+                    for f in fp:
+                        if blocked[blocked_base[j] + at + f]:
+                            _ego_mark(t, i, at + f, 2)
+            else:
+                for m in range(1, free_to + 1):
+                    _ego_mark(t, i, c + m * dstep[d], 1)
+                at = c + k * dstep[d]
+                if seen and blocked[blocked_base[j] + at]:
+                    _ego_mark(t, i, at, 2)
+
+
+def _ego_crops(
+    t: Tables,
+    envs: np.ndarray,
+    cells: np.ndarray,
+    headings: np.ndarray,
+    offsets: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """observations._crop_all, compiled: out[j] the (9, 36 * 36) uint8 maps of env envs[j]; ``offsets``
+    (3 scales, 2, 8 headings, 36 * 36) the crop cells' (dy, dx) per scale and heading."""
+    h, w = t.nrows, t.stride
+    state, known, b4, b16 = t.flat_state, t.known, t.blocks4, t.blocks16
+    size = offsets.shape[3]
+    for j in numba_prange(envs.shape[0]):
+        i, hd = envs[j], headings[j]
+        row, col = cells[j] // w, cells[j] % w
+        base = t.base[i]
+        o = out[j]
+        for m in range(size):
+            y, x = row + offsets[0, 0, hd, m], col + offsets[0, 1, hd, m]
+            if 0 <= y < h and 0 <= x < w:
+                v = y * w + x
+                kn = known[i, v]
+                o[0, m] = 255 if state[base + v] == 2 else 0
+                o[1, m] = 255 if kn == 2 else 0
+                o[2, m] = 255 if kn == 0 else 0
+            else:
+                o[0, m], o[1, m], o[2, m] = 0, 255, 0
+        for si in range(2):
+            blocks = b4 if si == 0 else b16
+            shift = 2 if si == 0 else 4  # y >> shift is y // 4 or y // 16, negative y included
+            area = 1 << (2 * shift)
+            scale = 255.0 / area
+            bh, bw = blocks.shape[2], blocks.shape[3]
+            ch = 3 * (si + 1)
+            for m in range(size):
+                by = (row + offsets[si + 1, 0, hd, m]) >> shift
+                bx = (col + offsets[si + 1, 1, hd, m]) >> shift
+                if 0 <= by < bh and 0 <= bx < bw:
+                    ob = blocks[i, 1, by, bx]
+                    o[ch, m] = np.uint8(blocks[i, 0, by, bx] * scale)
+                    o[ch + 1, m] = np.uint8(ob * scale)
+                    o[ch + 2, m] = np.uint8((area - blocks[i, 2, by, bx] - ob) * scale)
+                else:
+                    o[ch, m], o[ch + 1, m], o[ch + 2, m] = 0, 255, 0
 
 
 # SplitMix64's constants, as sweep_env.noise has them.
@@ -260,16 +392,23 @@ def _deviates(seeds: np.ndarray, steps: np.ndarray, out: np.ndarray) -> None:
 
 if numba is not None:
     _jit = numba.njit(cache=True, nogil=True)
-    _sweep_one, _blocked = _jit(_sweep_one), _jit(_blocked)
+    numba_prange = numba.prange
+    # Helpers that take the Tables inlined: a call would copy the whole tuple of arrays by value.
+    _inline = numba.njit(cache=True, nogil=True, inline="always")
+    _sweep_one, _blocked = _inline(_sweep_one), _inline(_blocked)
+    _ego_count, _ego_mark = _inline(_ego_count), _inline(_ego_mark)
     _sweep, _forward, _front_counts = _jit(_sweep), _jit(_forward), _jit(_front_counts)
     _uniform, _pair = _jit(_uniform), _jit(_pair)
     _forward_noisy, _deviates, _destinations = _jit(_forward_noisy), _jit(_deviates), _jit(_destinations)
+    _ego_sense = _jit(_ego_sense)
+    _ego_crops = numba.njit(cache=True, nogil=True, parallel=True)(_ego_crops)
 
 
-def sweep(flat_state: np.ndarray, origins: np.ndarray, footprint: np.ndarray) -> np.ndarray:
-    """The cells each footprint newly swept (int64), the footprints marked swept in ``flat_state``."""
-    gain = np.empty(len(origins), dtype=np.int64)
-    _sweep(flat_state, origins, footprint, gain)
+def sweep(t: Tables, envs: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """The cells each env's footprint newly swept (int64), the footprints marked swept (and the egocentric maps
+    told)."""
+    gain = np.empty(len(envs), dtype=np.int64)
+    _sweep(t, envs, cells, gain)
     return gain
 
 
@@ -320,3 +459,56 @@ def deviates(seeds: np.ndarray, steps: np.ndarray) -> noise.Deviates:
     out = np.empty((len(seeds), 6))
     _deviates(seeds, steps, out)
     return noise.Deviates(out[:, 0], out[:, 1], out[:, 2:5], out[:, 5])
+
+
+def ego_sense(
+    t: Tables,
+    envs: np.ndarray,
+    cells: np.ndarray,
+    headings: np.ndarray,
+    steps: np.ndarray,
+    body: Any,
+    band_model: bool,
+    blocked: np.ndarray,
+    blocked_base: np.ndarray,
+) -> None:
+    """EgoMaps.sense of the envs ``envs`` at ``cells`` facing ``headings`` with readings ``steps`` (n, 3) in cell
+    steps, into the maps of ``t`` (band or centre-line sensors; ``blocked[blocked_base[j] + cell]`` is env j's
+    layout's obstacle table)."""
+    from sweep_env.observations import band_tables
+    from sweep_env.sensors import SENSOR_DIRS
+
+    bands, upto, depth, dstep, dx, dy = band_tables(body)
+    margin = body.radius if band_model else 0
+    _ego_sense(
+        t,
+        envs,
+        cells,
+        headings,
+        steps.astype(np.int64),
+        SENSOR_DIRS,
+        bands,
+        upto,
+        depth,
+        dstep,
+        dx,
+        dy,
+        band_model,
+        margin,
+        blocked,
+        blocked_base,
+    )
+
+
+def ego_crops(t: Tables, envs: np.ndarray, cells: np.ndarray, headings: np.ndarray) -> np.ndarray:
+    """The (n, 9, 36, 36) uint8 egocentric maps of the envs ``envs`` (observations._crop_all's values)."""
+    from sweep_env.observations import EGO_SIZE, crop_offsets
+
+    out = np.empty((len(envs), 9, EGO_SIZE * EGO_SIZE), dtype=np.uint8)
+    _ego_crops(t, envs, cells, headings, crop_offsets(), out)
+    return out.reshape(len(envs), 9, EGO_SIZE, EGO_SIZE)
+
+
+def threads() -> int:
+    """The threads the parallel kernels use (numba's; 1 without numba)."""
+    return numba.get_num_threads() if numba is not None else 1

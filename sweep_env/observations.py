@@ -243,7 +243,14 @@ _DX = {s: np.stack([_OFFSETS[(s, h)][1] for h in range(8)]) for s in EGO_SCALES}
 
 
 @functools.cache
-def _band_tables(body: Any) -> tuple[np.ndarray, ...]:
+def crop_offsets() -> np.ndarray:
+    """(3 scales, 2, 8 headings, 36 * 36) int64: the crop cells' (dy, dx) per scale and heading, for the
+    compiled crops (``sweep_env.kernels.ego_crops``)."""
+    return np.stack([np.stack([_DY[s], _DX[s]]) for s in EGO_SCALES]).astype(np.int64)
+
+
+@functools.cache
+def band_tables(body: Any) -> tuple[np.ndarray, ...]:
     """Per direction d: the band's flat offsets (padded with 0), its counts per step (padded with the last, so
     index -1 reads as a Python list's), its depth, flat step, dx and dy; for :meth:`EgoBatch.sense`."""
     bands = [body.band(d) for d in range(8)]
@@ -267,16 +274,18 @@ class EgoBatch:
     def __init__(self, n: int, shape: tuple[int, int]) -> None:
         h, w = self.shape = shape
         self.known = np.zeros((n, h * w), dtype=np.int8)
-        self.counts = {
-            s: {c: np.zeros((n, -(-h // s), -(-w // s)), dtype=np.int32) for c in EGO_COUNTS} for s in EGO_SCALES[1:]
+        self.blocks = {
+            s: np.zeros((n, len(EGO_COUNTS), -(-h // s), -(-w // s)), dtype=np.int32) for s in EGO_SCALES[1:]
         }
+        """Per scale, (n, channel, block row, block column): the counts of EGO_COUNTS, in that channel order."""
+        self.counts = {s: {c: a[:, k] for k, c in enumerate(EGO_COUNTS)} for s, a in self.blocks.items()}
 
     def bind(self, i: int, ego: EgoMaps, state: np.ndarray | None = None) -> None:
         """Make row i ``ego``'s storage; with ``state`` (its swept map), move its current map in and recount."""
         if state is not None:
             self.known[i] = ego.known
         ego.known = self.known[i]
-        ego.counts = {s: {c: a[i] for c, a in by.items()} for s, by in self.counts.items()}
+        ego.counts = {s: {c: a[i, k] for k, c in enumerate(EGO_COUNTS)} for s, a in self.blocks.items()}
         ego.bound = True
         if state is not None:
             ego._rebuild_counts(state)
@@ -297,7 +306,7 @@ class EgoBatch:
         layout's obstacle table."""
         h, w = self.shape
         ids = np.arange(len(self.known)) if rows is None else np.asarray(rows)
-        offs, upto, depth, step, dx, dy = _band_tables(body)
+        offs, upto, depth, step, dx, dy = band_tables(body)
         row, col = np.divmod(cells, w)
         d = sensors.SENSOR_DIRS[headings]  # (n, 3)
         k = steps.astype(np.int64)
@@ -325,10 +334,10 @@ class EgoBatch:
         flat[new] = value
         env, local = np.divmod(new, size)
         r, c = np.divmod(local, self.shape[1])
-        channel = "free" if value == FREE else "obstacle"
-        for s, by in self.counts.items():
-            a = by[channel]
-            np.add.at(a.reshape(-1), (env * a.shape[1] + r // s) * a.shape[2] + c // s, 1)
+        channel = EGO_COUNTS.index("free" if value == FREE else "obstacle")
+        for s, a in self.blocks.items():
+            _, nch, bh, bw = a.shape
+            np.add.at(a.reshape(-1), ((env * nch + channel) * bh + r // s) * bw + c // s, 1)
 
     def crops(self, state: np.ndarray, cells: np.ndarray, headings: np.ndarray, rows: Any = None) -> np.ndarray:
         """:meth:`EgoMaps.crops` (no misread) of the robots ``rows`` (all by default) at once: ``state`` their

@@ -168,10 +168,13 @@ class SweepFieldVectorEnv(VectorEnv):
             self.strip_depth = np.array(body.strip_depth, dtype=np.int64)
         if self.egos is not None:
             self.ego_batch = observations.EgoBatch(n, lay.shape)  # each env's EgoMaps binds to its row at reset
+        ego = self.egos is not None
+        known = self.ego_batch.known if ego else np.zeros((1, 1), dtype=np.int8)
+        blocks = self.ego_batch.blocks if ego else dict.fromkeys((4, 16), np.zeros((1, 3, 1, 1), dtype=np.int32))
         self.tables = kernels.Tables(
             *(self.flat_state, self.base, self.band, self.reach, self.table_base, self.reach_base, nc),
             *(self.move_flat, self.move_cells, self.move_dx, self.move_dy, self.footprint, self.front, self.front_len),
-            *(lay.stride, lay.shape[0], lay.pad, self.move_length),
+            *(lay.stride, lay.shape[0], lay.pad, self.move_length, ego, known, blocks[4], blocks[16]),
         )
         self.all_envs = np.arange(n, dtype=np.int64)
         self._allocated = True
@@ -317,7 +320,7 @@ class SweepFieldVectorEnv(VectorEnv):
         fwd = live & (act == 0)
         if cfg.noisy_motion:
             moved, gain, collided = self._forward_noisy(fwd, draws)
-        elif self._compiled_sweeps:  # move, sweep and count in one compiled loop
+        elif self._fast:  # move, sweep and count in one compiled loop
             moved, gain = kernels.forward(self.tables, fwd, h0, self.cell, self.x, self.y, self.swept)
             collided = fwd ^ moved
         else:
@@ -484,18 +487,9 @@ class SweepFieldVectorEnv(VectorEnv):
         cfg = self.config
         if self._fast:
             moved, gain = kernels.forward_noisy(
-                self.tables,
-                fwd,
-                draws,
-                cfg.motion_noise,
-                self.heading,
-                self.cell,
-                self.x,
-                self.y,
-                self.swept,
-                self._compiled_sweeps,
+                self.tables, fwd, draws, cfg.motion_noise, self.heading, self.cell, self.x, self.y, self.swept, True
             )
-            return moved, (gain if self._compiled_sweeps else None), fwd ^ moved
+            return moved, gain, fwd ^ moved
         moved = np.zeros(self.num_envs, dtype=bool)
         for i in np.flatnonzero(fwd):
             h, cell, lay = int(self.heading[i]), int(self.cell[i]), self.layouts[i]
@@ -521,18 +515,12 @@ class SweepFieldVectorEnv(VectorEnv):
         """This step's noise of the envs ``idx``, at each env's step index (:func:`sweep_env.noise.deviates`)."""
         return (kernels.deviates if self._fast else noise.deviates)(self.noise_seed[idx], self.steps[idx])
 
-    @property
-    def _compiled_sweeps(self) -> bool:
-        """Whether the kernels sweep: they do not tell the egocentric maps which cells they swept."""
-        return self._fast and self.egos is None
-
     def _sweep(self, idx: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """Sweep the footprints of envs ``idx`` at ``cells``; return the cells each newly swept."""
-        origins = cells + self.base[idx]
-        if self._compiled_sweeps:
-            gain = kernels.sweep(self.flat_state, origins, self.footprint)
+        if self._fast:
+            gain = kernels.sweep(self.tables, idx, cells)
         else:
-            where = origins[:, None] + self.footprint
+            where = (cells + self.base[idx])[:, None] + self.footprint
             fresh = self.flat_state[where] == UNSWEPT
             self.flat_state[where] = SWEPT
             gain = fresh.sum(axis=1, dtype=np.int64)  # int64: a large footprint overflows int16
@@ -641,13 +629,25 @@ class SweepFieldVectorEnv(VectorEnv):
         if cfg.obs_mode == "features":
             return feats, info
         rows = None if isinstance(idx, slice) else np.asarray(envs)
-        if cfg.sensor_noise or cfg.sensor_model != "band":  # env by env (EgoMaps.sense_reading)
-            for j, i in enumerate(envs):
-                steps = tuple(int(k) for k in ks[j])  # the noise-free steps read above
-                self.egos[i].sense_reading(int(self.cell[i]), int(heading[j]), steps, d[j])
+        if self._fast:  # every sensor model, with or without noise, in the kernels
+            ids, cells = self.all_envs[idx], self.cell[idx]
+            steps = ks
+            if cfg.sensor_noise:  # the maps are built from what the sensors reported (sensors.steps_of)
+                scale = self.dir_scale[heading]
+                steps = np.maximum(1, np.round((d + self.body.sensor_offset) / scale + 0.5)).astype(np.int64)
+            band = cfg.sensor_model == "band"
+            kernels.ego_sense(
+                self.tables, ids, cells, heading, steps, self.body, band, self.blocked, self.reach_base[idx]
+            )
+            maps = kernels.ego_crops(self.tables, ids, cells, heading)
         else:
-            self.ego_batch.sense(self.cell[idx], heading, ks, self.body, self.blocked, self.reach_base[idx], rows)
-        maps = self.ego_batch.crops(self.state[idx], self.cell[idx], heading, rows)
+            if cfg.sensor_noise or cfg.sensor_model != "band":  # env by env (EgoMaps.sense_reading)
+                for j, i in enumerate(envs):
+                    steps = tuple(int(k) for k in ks[j])  # the noise-free steps read above
+                    self.egos[i].sense_reading(int(self.cell[i]), int(heading[j]), steps, d[j])
+            else:
+                self.ego_batch.sense(self.cell[idx], heading, ks, self.body, self.blocked, self.reach_base[idx], rows)
+            maps = self.ego_batch.crops(self.state[idx], self.cell[idx], heading, rows)
         for j in np.flatnonzero(misread):  # the swept channel inverted in front: env by env
             i = envs[j]
             maps[j] = self.egos[i].crops(self.state[i], int(self.cell[i]), int(heading[j]), True)

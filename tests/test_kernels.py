@@ -39,6 +39,9 @@ CASES = {
     "discrete, new layouts, autoresets": {"max_episode_steps": 120},
     "features, pinned": {"obs_mode": "features", "layout_seed": 4},
     "egocentric": {"obs_mode": "egocentric", "max_episode_steps": 150},
+    "egocentric, sensor noise and misreads": {"obs_mode": "egocentric", "sensor_noise": 4.0, "swept_flip_prob": 0.3},
+    "egocentric, ray sensors, motion noise": {"obs_mode": "egocentric", "sensor_model": "ray", "motion_noise": 1.0},
+    "egocentric, rooms, new layouts": {"obs_mode": "egocentric", "layout_family": "rooms", "max_episode_steps": 90},
     "noise in every mode": {"motion_noise": 1.0, "sensor_noise": 3.0, "swept_flip_prob": 0.2},
     "rooms, same-step autoreset": {"layout_family": "rooms", "max_episode_steps": 100, "autoreset_mode": "SameStep"},
     "a large field": {"field_size": 800, "max_episode_steps": 200},
@@ -92,9 +95,6 @@ def test_backend_is_checked():
 
 @needs_numba
 def test_kernels_count_by_hand():
-    state = np.array([0, 1, 2, 1, 2, 2, 1, 0], dtype=np.int8)
-    gain = kernels.sweep(state, np.array([0, 4], dtype=np.int64), np.array([1, 2, 3], dtype=np.int64))
-    assert gain.tolist() == [2, 1] and state.tolist() == [0, 2, 2, 2, 2, 2, 2, 2]
     # One env on a strip of 8 cells; its front field, facing east (heading 0), is the 4 cells from its own.
     state = np.array([0, 1, 2, 1, 2, 2, 1, 0], dtype=np.int8)
     zero, ones = np.zeros(1, dtype=np.int64), np.ones(8, dtype=np.int64)
@@ -102,11 +102,19 @@ def test_kernels_count_by_hand():
     front[0] = [0, 1, 2, 3]
     band = np.full(64, 5, dtype=np.int16)
     band[3] = 1  # facing east from cell 3 the body touches an obstacle within one step
+    known, b4, b16 = np.zeros((1, 8), np.int8), np.zeros((1, 3, 1, 2), np.int32), np.zeros((1, 3, 1, 1), np.int32)
     t = kernels.Tables(
         *(state, zero, band, np.ones(8, dtype=bool), zero, zero, 8, ones, ones, ones * 10.0, ones * 0.0),
         *(np.array([0, 1], dtype=np.int64), front, np.array([4, 0, 0, 0, 0, 0, 0, 0])),
-        *(8, 1, 0, ones * 1.0),  # one row of 8 cells, no padding, a 1 px move
+        *(8, 1, 0, ones * 1.0, False, known, b4, b16),  # one row of 8 cells, no padding, a 1 px move, no maps
     )
+    wide = t._replace(footprint=np.array([1, 2, 3]), ego=True)  # a footprint of 3, with egocentric maps
+    gain = kernels.sweep(wide, np.array([0, 0]), np.array([0, 4]))
+    assert gain.tolist() == [2, 1] and state.tolist() == [0, 2, 2, 2, 2, 2, 2, 2]
+    # The maps: cells 1, 3 and 6 were swept now, so swept and (unknown before) free, in blocks of 4 and 16 cells.
+    assert known.tolist() == [[0, 1, 0, 1, 0, 0, 1, 0]]
+    assert b4[0, :, 0].tolist() == [[2, 1], [0, 0], [2, 1]] and b16[0, :, 0, 0].tolist() == [3, 0, 3]
+    state[:] = [0, 1, 2, 1, 2, 2, 1, 0]
     heading = np.zeros(1, dtype=np.int64)
     counts = [kernels.front_counts(t, zero, heading, np.array([c])) for c in (0, 3)]
     assert [(int(a[0]), int(b[0]), bool(k[0])) for a, b, k in counts] == [(3, 2, False), (4, 2, True)]
