@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from functools import cache
+from typing import Any
 
 import numpy as np
 
@@ -323,6 +324,12 @@ def ray_steps(blocked: np.ndarray) -> np.ndarray:
         k = _steps_down(grid).ravel()[:n]
         out[hd] = k if src is flat else k[::-1]
     return out
+
+
+def bit_at(bits: np.ndarray, row: Any, cells: Any) -> Any:
+    """Bit ``cells`` of row ``row`` of ``bits`` (rows packed little-endian by ``np.packbits``), as bools; scalars
+    or arrays (``sweep_env.kernels._bit`` is its compiled twin)."""
+    return (bits[row, cells >> 3] >> (cells & 7)) & 1 == 1
 
 
 def step_scale(heading: int) -> float:

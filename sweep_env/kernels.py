@@ -39,9 +39,13 @@ class Tables(NamedTuple):
     flat_state: np.ndarray
     base: np.ndarray
     band: np.ndarray
+    """(slots, cells, 8) uint8: the band steps of each slot's layout, cell-major."""
+    sense: np.ndarray
+    """(slots, cells, 8) uint8: the sensor steps (the band's, unless sensor_model="ray")."""
     reach: np.ndarray
-    table_base: np.ndarray
-    reach_base: np.ndarray
+    """(slots, cells / 8) uint8: the reachable cells as bits (np.packbits, little-endian)."""
+    slot: np.ndarray
+    """(n,) int64: the slot each env reads."""
     ncells: int
     move_flat: np.ndarray
     move_cells: np.ndarray
@@ -61,6 +65,9 @@ class Tables(NamedTuple):
     blocks4: np.ndarray
     """(n, 3, rows, columns) int32: the block counts at 4 px per cell (EgoBatch.blocks[4]); a dummy without."""
     blocks16: np.ndarray
+    runs: np.ndarray
+    """(8, R, 2): per heading the front field's runs of row-contiguous cells (start offset, length): front_runs."""
+    nruns: np.ndarray
 
 
 AVAILABLE = numba is not None
@@ -146,12 +153,14 @@ def _ego_mark(t: Tables, i: int, c: int, value: int) -> None:
         _ego_count(t, i, c, 2 if value == 1 else 1)
 
 
+def _bit(bits: np.ndarray, row: int, c: int) -> bool:
+    """Bit c of row ``row`` of ``bits`` (np.packbits, little-endian): the vector env's bit_at, one cell."""
+    return (bits[row, c >> 3] >> (c & 7)) & 1 == 1
+
+
 def _blocked(t: Tables, i: int, h: int, c: int) -> bool:
     """Field.blocked: the body would touch an obstacle along the move (vector env's _blocked, one env)."""
-    return (
-        t.band[t.table_base[i] + h * t.ncells + c] <= t.move_cells[h]
-        or not t.reach[t.reach_base[i] + c + t.move_flat[h]]
-    )
+    return t.band[t.slot[i], c, h] <= t.move_cells[h] or not _bit(t.reach, t.slot[i], c + t.move_flat[h])
 
 
 def _forward(
@@ -191,8 +200,9 @@ def _front_counts(
     blocked: np.ndarray,
 ) -> None:
     """Per env: the working (state 1 or 2) and the unswept (state 1) cells of its front field, and whether
-    its forward move is blocked."""
-    state, front = t.flat_state, t.front
+    its forward move is blocked. The front field is read row by row (``t.runs``: contiguous cells), so each row's
+    sum is one vectorised loop."""
+    state, runs, nruns = t.flat_state, t.runs, t.nruns
     for j in range(envs.shape[0]):
         i = envs[j]
         h, c = heading[i], cell[i]
@@ -200,12 +210,34 @@ def _front_counts(
         o = t.base[i] + c
         total = 0
         odd = 0
-        for k in range(t.front_len[h]):
-            v = state[o + front[h, k]]
-            total += v
-            odd += v & 1
+        for r in range(nruns[h]):
+            a = o + runs[h, r, 0]
+            for v in state[a : a + runs[h, r, 1]]:
+                total += v
+                odd += v & 1
         sweepable[j] = (total + odd) // 2
         unswept[j] = odd
+
+
+def front_runs(front: np.ndarray, front_len: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
+    """The front fields as runs of cells contiguous in a row: (runs (8, R, 2): start offset and length; the runs
+    per heading (8,)), from ``front[h, :front_len[h]]`` flat offsets."""
+    per = []
+    for h in range(8):
+        offs = np.sort(front[h, : front_len[h]])
+        if not len(offs):
+            per.append([])
+            continue
+        cut = np.flatnonzero(np.diff(offs) != 1) + 1  # a new run wherever the next cell is not adjacent
+        starts = np.concatenate([[0], cut])
+        ends = np.concatenate([cut, [len(offs)]])
+        per.append([(int(offs[a]), int(b - a)) for a, b in zip(starts, ends, strict=True)])
+    width = max(len(p) for p in per)
+    runs = np.zeros((8, width, 2), dtype=np.int64)
+    for h, p in enumerate(per):
+        if p:
+            runs[h, : len(p)] = p
+    return runs, np.array([len(p) for p in per], dtype=np.int64)
 
 
 def _forward_noisy(
@@ -239,7 +271,7 @@ def _forward_noisy(
         if not (0 <= row < t.nrows and 0 <= col < t.stride):
             continue
         end = row * t.stride + col
-        if t.band[t.table_base[i] + h * t.ncells + c] <= span or not t.reach[t.reach_base[i] + end]:
+        if t.band[t.slot[i], c, h] <= span or not _bit(t.reach, t.slot[i], end):
             continue
         cell[i] = end
         x[i], y[i] = nx, ny
@@ -265,7 +297,6 @@ def _ego_sense(
     band_model: bool,
     margin: int,
     blocked: np.ndarray,
-    blocked_base: np.ndarray,
 ) -> None:
     """EgoMaps.sense for env envs[j] at cells[j] facing headings[j], its three readings steps[j] (cell steps):
     free cells along each sensor's band (or centre line) up to the reading, and the obstacle cells it meets."""
@@ -295,13 +326,13 @@ def _ego_sense(
                 if seen:
                     at = c + k * dstep[d]
                     for f in fp:
-                        if blocked[blocked_base[j] + at + f]:
+                        if _bit(blocked, t.slot[i], at + f):
                             _ego_mark(t, i, at + f, 2)
             else:
                 for m in range(1, free_to + 1):
                     _ego_mark(t, i, c + m * dstep[d], 1)
                 at = c + k * dstep[d]
-                if seen and blocked[blocked_base[j] + at]:
+                if seen and _bit(blocked, t.slot[i], at):
                     _ego_mark(t, i, at, 2)
 
 
@@ -395,7 +426,7 @@ if numba is not None:
     numba_prange = numba.prange
     # Helpers that take the Tables inlined: a call would copy the whole tuple of arrays by value.
     _inline = numba.njit(cache=True, nogil=True, inline="always")
-    _sweep_one, _blocked = _inline(_sweep_one), _inline(_blocked)
+    _sweep_one, _blocked, _bit = _inline(_sweep_one), _inline(_blocked), _inline(_bit)
     _ego_count, _ego_mark = _inline(_ego_count), _inline(_ego_mark)
     _sweep, _forward, _front_counts = _jit(_sweep), _jit(_forward), _jit(_front_counts)
     _uniform, _pair = _jit(_uniform), _jit(_pair)
@@ -470,33 +501,17 @@ def ego_sense(
     body: Any,
     band_model: bool,
     blocked: np.ndarray,
-    blocked_base: np.ndarray,
 ) -> None:
     """EgoMaps.sense of the envs ``envs`` at ``cells`` facing ``headings`` with readings ``steps`` (n, 3) in cell
-    steps, into the maps of ``t`` (band or centre-line sensors; ``blocked[blocked_base[j] + cell]`` is env j's
-    layout's obstacle table)."""
+    steps, into the maps of ``t`` (band or centre-line sensors; ``blocked``: each slot's obstacles as bits)."""
     from sweep_env.observations import band_tables
     from sweep_env.sensors import SENSOR_DIRS
 
     bands, upto, depth, dstep, dx, dy = band_tables(body)
     margin = body.radius if band_model else 0
     _ego_sense(
-        t,
-        envs,
-        cells,
-        headings,
-        steps.astype(np.int64),
-        SENSOR_DIRS,
-        bands,
-        upto,
-        depth,
-        dstep,
-        dx,
-        dy,
-        band_model,
-        margin,
-        blocked,
-        blocked_base,
+        *(t, envs, cells, headings, steps.astype(np.int64), SENSOR_DIRS, bands, upto, depth, dstep, dx, dy),
+        *(band_model, margin, blocked),
     )
 
 

@@ -33,6 +33,9 @@ which an unpinned env draws from by default, is the seeds [0, 2**31): the two ne
 and the reproduction's trial fields (layout seeds 0-9) lie in the train split, as in the paper, which learns and
 is measured in one field."""
 CUSTOM_LAYOUT = -1
+STEP_CAP = 255
+"""Sensor and band readings are lattice cell steps up to this (uint8 tables): a longer ray reads STEP_CAP, 254.5 px
+on the axes. Only ``info["distances"]`` can tell (every bucket, feature and map stops at the far range)."""
 """``info["layout_seed"]`` of a custom map (``layout=``), which has no seed."""
 
 Rect = tuple[int, int, int, int]  # x0, y0, width, height in field cells
@@ -210,7 +213,7 @@ class Layout:
 
         # band_steps[h, i]: lattice cell steps along heading h from cell i to the first cell where the
         # footprint would touch an obstacle: the sensors see the band the robot's body sweeps, not just
-        # the centre line (which misses obstacles the body hits off-centre). Heading-major int16.
+        # the centre line (which misses obstacles the body hits off-centre). Heading-major uint8, up to STEP_CAP.
         self.band_steps = self._rays(~cfree, e)
         # The centre-ray reading (sensor_model="ray"): steps to the first obstacle cell on the centre line.
         self.sensor_steps = self.band_steps if cfg.sensor_model == "band" else self._rays(blocked, pad - 1)
@@ -232,13 +235,12 @@ class Layout:
 
     def _rays(self, blocked: np.ndarray, margin: int) -> np.ndarray:
         """:func:`geometry.ray_steps` of the window ``margin`` cells in from the edge (whose rim must be blocked),
-        placed in a full (8, cells) table; cells outside the window read 0."""
+        placed in a full (8, cells) uint8 table, each reading capped at STEP_CAP; cells outside the window read 0."""
         h, w = self.shape
-        out = np.zeros((8, h * w), dtype=np.int16)
+        out = np.zeros((8, h * w), dtype=np.uint8)
         win = np.ascontiguousarray(blocked[margin : h - margin, margin : w - margin])
-        out.reshape(8, h, w)[:, margin : h - margin, margin : w - margin] = geometry.ray_steps(win).reshape(
-            8, *win.shape
-        )
+        steps = np.minimum(geometry.ray_steps(win), STEP_CAP).reshape(8, *win.shape)
+        out.reshape(8, h, w)[:, margin : h - margin, margin : w - margin] = steps
         return out
 
     def flat(self, row: int, col: int) -> int:

@@ -297,13 +297,13 @@ class EgoBatch:
         steps: np.ndarray,
         body: Any,
         blocked: np.ndarray,
-        blocked_base: np.ndarray,
+        slots: np.ndarray,
         rows: Any = None,
     ) -> None:
         """:meth:`EgoMaps.sense` of the robots ``rows`` (all by default) at once, for band sensors and noise-free
         ``steps`` (N, 3): the cells marked are the same, and as those sets are disjoint (a band the body can travel
-        holds no obstacle cell), so are the maps and counts. ``blocked[blocked_base[j] + cell]`` is robot j's
-        layout's obstacle table."""
+        holds no obstacle cell), so are the maps and counts. ``blocked`` holds each slot's obstacles as bits, robot
+        j's layout in row ``slots[j]`` (:func:`sweep_env.geometry.bit_at`)."""
         h, w = self.shape
         ids = np.arange(len(self.known)) if rows is None else np.asarray(rows)
         offs, upto, depth, step, dx, dy = band_tables(body)
@@ -322,7 +322,7 @@ class EgoBatch:
         fp = body.footprint[0] + body.footprint[1]
         reach = np.where(seen, k, 0)  # where the reading saw nothing, a harmless index (masked out below)
         touched = (cells[:, None] + reach * step[d])[..., None] + fp  # (n, 3, footprint)
-        hit = blocked[blocked_base[:, None, None] + touched] & seen[..., None]
+        hit = geometry.bit_at(blocked, slots[:, None, None], touched) & seen[..., None]
         self._mark((ids[:, None, None] * (h * w) + touched)[hit], OBSTACLE, h * w)
 
     def _mark(self, cells: np.ndarray, value: int, size: int) -> None:

@@ -21,7 +21,7 @@ swept map goes as one bit per cell (:meth:`SweepFieldVectorEnv.__getstate__`).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium import spaces
@@ -41,9 +41,19 @@ from sweep_env.dynamics import (
     noisy_end,
     theta_at,
 )
+from sweep_env.geometry import bit_at
 from sweep_env.layout import Layout, episode_seed, goal_cells, layout_family, pinned_layout, seeded_layout
 
 ALL = slice(None)  # every env, as an index
+
+
+class Grid(NamedTuple):
+    """The padded field's geometry, the same for every layout of a configuration (what noisy_end reads)."""
+
+    pad: int
+    stride: int
+    shape: tuple[int, int]
+
 
 # What a copy keeps besides the configuration: the per-env dynamic state (the swept map goes apart, as bits).
 _DYNAMIC = ("cell", "pos", "heading", "layout_seed", "swept", "lower", "steps", "noise_seed")
@@ -81,7 +91,6 @@ class SweepFieldVectorEnv(VectorEnv):
         self._derive()
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
         self.pinned: Layout | None = pinned_layout(cfg)
-        self.layouts: list[Layout | None] = [self.pinned] * n
         self._allocated = False
         self._autoreset = np.zeros(n, dtype=bool)
         self.egos = [observations.EgoMaps(cfg) for _ in range(n)] if cfg.obs_mode == "egocentric" else None
@@ -103,30 +112,29 @@ class SweepFieldVectorEnv(VectorEnv):
         n, cfg = self.num_envs, self.config
         self.body = body = body_for(cfg, lay.stride)
         self.ncells = nc = lay.shape[0] * lay.shape[1]
+        self.stride, self.pad, self.shape = lay.stride, lay.pad, lay.shape  # the same for every layout of a config
+        self.grid = Grid(lay.pad, lay.stride, lay.shape)
         self.state = np.zeros((n, nc), dtype=np.int8)
         self.flat_state = self.state.reshape(-1)  # one flat index per (env, cell): the fastest gathers
         self.base = np.arange(n, dtype=np.int64) * nc
-        # The layout tables, flat: env i's entry for index j is table[base_i + j], base_i = 0 when one layout
-        # serves every env (pinned), i times the table's size when each env has its own.
-        if self.pinned is not None:
-            self.reach = lay.reach.ravel()
-            self.blocked = lay.blocked.ravel()  # the egocentric maps' sensing reads it
-            self.sensor = lay.sensor_steps.ravel()
-            self.band = lay.band_steps.ravel()
-            self.reach_base = self.table_base = np.zeros(n, dtype=np.int64)
-        else:  # N slots of tables; env i reads slot env_slot[i]
-            self.reach = np.zeros(n * nc, dtype=bool)
-            self.blocked = np.zeros(n * nc, dtype=bool) if self.egos is not None else None
-            self.sensor = np.zeros(n * 8 * nc, dtype=np.int16)
-            self.band = self.sensor if cfg.sensor_model == "band" else np.zeros(n * 8 * nc, dtype=np.int16)
-            self.reach_base, self.table_base = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
-            self.slot_layout: list[Layout | None] = [None] * n
-            self.slot_of: dict[int, int] = {}  # layout seed -> the slot holding its tables
-            self.slot_seed = [0] * n
-            self.slot_users = np.zeros(n, dtype=np.int64)
-            self.slot_used = np.full(n, -1, dtype=np.int64)  # when each slot was last taken (LRU among free ones)
-            self.env_slot = np.full(n, -1, dtype=np.int64)
-            self._clock = 0
+        # The layout tables live in slots, env i reading slot env_slot[i] (one slot when pinned). Sensor and band
+        # steps are cell-major, (slot, cell, heading) uint8, so one cache line holds every reading at a cell;
+        # the reachable cells, the fresh swept map and the obstacles (for the egocentric maps) are bits.
+        slots = 1 if self.pinned is not None else n
+        self.sense_cm = np.zeros((slots, nc, 8), dtype=np.uint8)
+        self.band_cm = self.sense_cm if cfg.sensor_model == "band" else np.zeros((slots, nc, 8), dtype=np.uint8)
+        nbytes = -(-nc // 8)
+        self.reach_bits = np.zeros((slots, nbytes), dtype=np.uint8)
+        self.fresh_bits = np.zeros((slots, nbytes), dtype=np.uint8)
+        self.blocked_bits = np.zeros((slots, nbytes), dtype=np.uint8) if self.egos is not None else None
+        self.slot_of: dict[int, int] = {}  # layout seed -> the slot holding its tables
+        self.slot_seed: list[int | None] = [None] * slots  # None: empty
+        self.slot_start = np.zeros(slots, dtype=np.int64)  # each slot's layout's start cell and working area
+        self.slot_area = np.zeros(slots, dtype=np.int64)
+        self.slot_users = np.zeros(slots, dtype=np.int64)
+        self.slot_used = np.full(slots, -1, dtype=np.int64)  # when each slot was last taken (LRU among free ones)
+        self.env_slot = np.zeros(n, dtype=np.int64) if self.pinned is not None else np.full(n, -1, dtype=np.int64)
+        self._clock = 0
         self.cell = np.zeros(n, dtype=np.int64)
         self.pos = np.zeros((n, 2))  # (x, y) px; x and y are views of its columns
         self.x, self.y = self.pos[:, 0], self.pos[:, 1]
@@ -172,18 +180,21 @@ class SweepFieldVectorEnv(VectorEnv):
         known = self.ego_batch.known if ego else np.zeros((1, 1), dtype=np.int8)
         blocks = self.ego_batch.blocks if ego else dict.fromkeys((4, 16), np.zeros((1, 3, 1, 1), dtype=np.int32))
         self.tables = kernels.Tables(
-            *(self.flat_state, self.base, self.band, self.reach, self.table_base, self.reach_base, nc),
+            *(self.flat_state, self.base, self.band_cm, self.sense_cm, self.reach_bits, self.env_slot, nc),
             *(self.move_flat, self.move_cells, self.move_dx, self.move_dy, self.footprint, self.front, self.front_len),
             *(lay.stride, lay.shape[0], lay.pad, self.move_length, ego, known, blocks[4], blocks[16]),
+            *kernels.front_runs(self.front, self.front_len, lay.stride),
         )
         self.all_envs = np.arange(n, dtype=np.int64)
         self._allocated = True
+        if self.pinned is not None:  # one slot, filled once
+            self._fill_slot(0, self.pinned, episode_seed(cfg, None))
 
     def __getstate__(self) -> dict[str, Any]:
-        """The keywords, generators, layouts and per-env state; the swept map as bits. Views and tables go."""
+        """The keywords, generators, layout seeds and per-env state; the swept map as bits. Tables and views go."""
         keep = ("num_envs", "max_episode_steps", "render_mode", "autoreset_mode", "config", "metadata", "_rngs")
         keep += ("backend",)  # the kernels are chosen again where the copy is loaded (numba may be missing)
-        keep += ("pinned", "layouts")
+        keep += ("pinned",)
         state = {k: self.__dict__[k] for k in keep}
         state.update(_autoreset=self._autoreset.copy(), egos=self.egos, _allocated=self._allocated)
         if self._allocated:
@@ -199,65 +210,84 @@ class SweepFieldVectorEnv(VectorEnv):
         self._derive()
         self._allocated = False
         if allocated:
-            self._allocate(self.layouts[0])
+            seeds = dynamic["layout_seed"]
+            self._allocate(self.pinned or seeded_layout(self.config, int(seeds[0])))
             for k, v in dynamic.items():
                 np.copyto(getattr(self, k), v)  # into the arrays _allocate made (pos keeps its x, y views)
             swept = np.unpackbits(bits, axis=1, count=self.ncells).astype(bool)
-            for i, lay in enumerate(self.layouts):
-                self._set_layout(i, lay)
-                np.copyto(self.state[i], np.where(swept[i], SWEPT, lay.fresh_state))
+            for i in range(self.num_envs):
+                self._set_layout(i, int(seeds[i]))
+                fresh = np.unpackbits(self.fresh_bits[self.env_slot[i]], count=self.ncells, bitorder="little")
+                np.copyto(self.state[i], np.where(swept[i], SWEPT, fresh))
             for i, ego in enumerate(self.egos or ()):
                 self.ego_batch.bind(i, ego, self.state[i])  # its unpickled map into the batch, recounted
 
-    def _set_layout(self, i: int, lay: Layout) -> None:
-        self.layouts[i] = lay
-        if self.pinned is None:
-            self._take_slot(i, lay)
-        self.area[i] = lay.working_area
-        self.target[i] = goal_cells(self.config.coverage_goal, lay.working_area)
+    def layout(self, i: int) -> Layout:
+        """Env i's layout (the pinned one, or its layout seed's from the process's layout cache)."""
+        return self.pinned or seeded_layout(self.config, int(self.layout_seed[i]))
 
-    def _take_slot(self, i: int, lay: Layout) -> None:
-        """Point env i at a slot holding ``lay``'s tables: the one that holds it already, or the free slot
-        used longest ago, filled with them."""
-        old = int(self.env_slot[i])
-        if old >= 0:
-            self.slot_users[old] -= 1
-        seed = int(self.layout_seed[i])
-        slot = self.slot_of.get(seed, -1)
-        if slot < 0 or self.slot_layout[slot] is not lay:
-            free = np.flatnonzero(self.slot_users == 0)  # never empty: N slots, N - 1 other envs
-            slot = int(free[np.argmin(self.slot_used[free])])
-            if self.slot_layout[slot] is not None:
-                del self.slot_of[self.slot_seed[slot]]
-            nc = self.ncells
-            self.reach[slot * nc : (slot + 1) * nc] = lay.reach.ravel()
-            if self.blocked is not None:
-                self.blocked[slot * nc : (slot + 1) * nc] = lay.blocked.ravel()
-            self.sensor[8 * slot * nc : 8 * (slot + 1) * nc] = lay.sensor_steps.ravel()
-            if self.band is not self.sensor:
-                self.band[8 * slot * nc : 8 * (slot + 1) * nc] = lay.band_steps.ravel()
-            self.slot_layout[slot], self.slot_seed[slot], self.slot_of[seed] = lay, seed, slot
-        self._clock += 1
-        self.slot_users[slot] += 1
-        self.slot_used[slot] = self._clock
-        self.env_slot[i] = slot
-        self.reach_base[i], self.table_base[i] = slot * self.ncells, slot * 8 * self.ncells
+    @property
+    def layouts(self) -> list[Layout]:
+        """Every env's layout (:meth:`layout`); the env itself keeps only their tables, in its slots."""
+        return [self.layout(i) for i in range(self.num_envs)]
+
+    def _set_layout(self, i: int, seed: int) -> Layout | None:
+        """Point env i at a slot holding layout ``seed``'s tables: the one that holds it already, or the free slot
+        used longest ago, filled with them. Returns the layout if it had to be built (or found in the cache)."""
+        lay = None
+        if self.pinned is None:
+            old = int(self.env_slot[i])  # -1 before the env's first layout
+            if old >= 0 and self.slot_seed[old] == seed:  # already there
+                slot = old
+            else:
+                if old >= 0:
+                    self.slot_users[old] -= 1
+                slot = self.slot_of.get(seed, -1)
+                if slot < 0:
+                    free = np.flatnonzero(self.slot_users == 0)  # never empty: N slots, N - 1 other envs
+                    slot = int(free[np.argmin(self.slot_used[free])])
+                    lay = seeded_layout(self.config, seed)
+                    self._fill_slot(slot, lay, seed)
+                self.slot_users[slot] += 1
+            self._clock += 1
+            self.slot_used[slot] = self._clock
+            self.env_slot[i] = slot
+        else:
+            slot, lay = 0, self.pinned
+        self.area[i] = self.slot_area[slot]
+        self.target[i] = goal_cells(self.config.coverage_goal, int(self.slot_area[slot]))
+        return lay
+
+    def _fill_slot(self, slot: int, lay: Layout, seed: int) -> None:
+        """Copy ``lay``'s tables into ``slot`` (the slot of layout seed ``seed`` from now on)."""
+        if self.slot_seed[slot] is not None:
+            del self.slot_of[self.slot_seed[slot]]
+        self.sense_cm[slot] = lay.sensor_steps.T
+        if self.band_cm is not self.sense_cm:
+            self.band_cm[slot] = lay.band_steps.T
+        nbytes = self.reach_bits.shape[1]
+        self.reach_bits[slot] = np.packbits(lay.reach.ravel(), bitorder="little")[:nbytes]
+        self.fresh_bits[slot] = np.packbits(lay.fresh_state == UNSWEPT, bitorder="little")[:nbytes]
+        if self.blocked_bits is not None:
+            self.blocked_bits[slot] = np.packbits(lay.blocked.ravel(), bitorder="little")[:nbytes]
+        self.slot_start[slot] = lay.flat(*lay.start)
+        self.slot_area[slot] = lay.working_area
+        self.slot_seed[slot], self.slot_of[seed] = seed, slot
 
     def _reset_env(self, i: int, options: dict[str, Any] | None = None) -> None:
         """Episode start of env i, as SweepFieldEnv.reset does it (its layout seed by :func:`episode_seed`)."""
         cfg = self.config
         layout_seed = episode_seed(cfg, self._rngs[i], options)
-        slot = self.slot_of.get(layout_seed, -1) if self.pinned is None and self._allocated else -1
-        # A layout a slot holds is taken from there: the process's cache may have dropped it since.
-        lay = self.pinned or (self.slot_layout[slot] if slot >= 0 else seeded_layout(cfg, layout_seed))
         if not self._allocated:
-            self._allocate(lay)
+            self._allocate(self.pinned or seeded_layout(cfg, layout_seed))
         self.layout_seed[i] = layout_seed
-        self._set_layout(i, lay)
-        np.copyto(self.state[i], lay.fresh_state)
-        row, col = lay.start
-        self.cell[i] = lay.flat(row, col)
-        self.x[i], self.y[i] = col - lay.pad + 0.5, row - lay.pad + 0.5
+        self._set_layout(i, layout_seed)
+        slot = int(self.env_slot[i])
+        self.state[i] = np.unpackbits(self.fresh_bits[slot], count=self.ncells, bitorder="little")  # 1: unswept
+        start = int(self.slot_start[slot])
+        row, col = divmod(start, self.stride)
+        self.cell[i] = start
+        self.x[i], self.y[i] = col - self.pad + 0.5, row - self.pad + 0.5
         self.heading[i] = cfg.start_heading
         self.steps[i] = 0
         if cfg.noisy:  # after the layout draw, as SweepFieldEnv.reset draws it
@@ -265,7 +295,7 @@ class SweepFieldVectorEnv(VectorEnv):
         if self.egos is not None:
             if not self.egos[i].bound:
                 self.ego_batch.bind(i, self.egos[i])
-            self.egos[i].reset(lay, self.body)
+            self.egos[i].reset(self.layout(i), self.body)
         self.swept[i] = 0
         self.swept[i] = self._sweep(np.array([i]), self.cell[i : i + 1])[0]
         self.lower[i] = lower_bound_steps(int(self.target[i]), int(self.swept[i]), self.body.max_gain)
@@ -474,9 +504,9 @@ class SweepFieldVectorEnv(VectorEnv):
     # ------------------------------------------------------------- internals
     def _blocked(self, h: np.ndarray, idx: Any = ALL) -> np.ndarray:
         """Field.blocked for the envs ``idx`` facing ``h``: the body would touch an obstacle along the move."""
-        cell = self.cell[idx]
-        band = self.band[self.table_base[idx] + h * self.ncells + cell]
-        return (band <= self.move_cells[h]) | ~self.reach[self.reach_base[idx] + cell + self.move_flat[h]]
+        cell, slot = self.cell[idx], self.env_slot[idx]
+        band = self.band_cm[slot, cell, h]
+        return (band <= self.move_cells[h]) | ~bit_at(self.reach_bits, slot, cell + self.move_flat[h])
 
     def _forward_noisy(
         self, fwd: np.ndarray, draws: noise.Deviates
@@ -492,7 +522,7 @@ class SweepFieldVectorEnv(VectorEnv):
             return moved, gain, fwd ^ moved
         moved = np.zeros(self.num_envs, dtype=bool)
         for i in np.flatnonzero(fwd):
-            h, cell, lay = int(self.heading[i]), int(self.cell[i]), self.layouts[i]
+            h, cell, lay = int(self.heading[i]), int(self.cell[i]), self.grid
             nx, ny = noisy_destination(
                 float(self.x[i]),
                 float(self.y[i]),
@@ -503,9 +533,8 @@ class SweepFieldVectorEnv(VectorEnv):
                 float(draws.z_ang[i]),
             )
             end, span = noisy_end(lay, cell, nx, ny)
-            if self.band[self.table_base[i] + h * self.ncells + cell] <= span or end < 0:
-                continue
-            if not self.reach[self.reach_base[i] + end]:
+            slot = self.env_slot[i]
+            if self.band_cm[slot, cell, h] <= span or end < 0 or not bit_at(self.reach_bits, slot, end):
                 continue
             self.x[i], self.y[i], self.cell[i] = nx, ny, end
             moved[i] = True
@@ -533,7 +562,7 @@ class SweepFieldVectorEnv(VectorEnv):
 
     def _sensor_steps(self, idx: Any = ALL) -> np.ndarray:
         dirs = sensors.SENSOR_DIRS[self.heading[idx]]
-        return self.sensor[(self.table_base[idx] + self.cell[idx])[:, None] + dirs * self.ncells]
+        return self.sense_cm[self.env_slot[idx][:, None], self.cell[idx][:, None], dirs]
 
     def _front_swept(self, idx: Any = ALL) -> np.ndarray:
         """S'_t of the envs ``idx``, as Field.front_swept (1 for a blocked move)."""
@@ -546,7 +575,7 @@ class SweepFieldVectorEnv(VectorEnv):
         where = self.front[h]
         where += (self.base[idx] + cell)[:, None]
         if body.strip_upto:
-            reach = self.band[self.table_base[idx] + h * self.ncells + cell].astype(np.int64)
+            reach = self.band_cm[self.env_slot[idx], cell, h].astype(np.int64)
             count = self.strip_upto[h, np.minimum(self.strip_depth[h], reach - 1)]
             valid = self.front_cols[None, :] < count[:, None]
             # Clipped: past its kept part the strip can leave the array; those entries are masked out.
@@ -570,9 +599,7 @@ class SweepFieldVectorEnv(VectorEnv):
         for j, i in enumerate(envs):
             local = 0.0
             if cfg.theta_mode == "local":
-                local = local_swept_share(
-                    self.state[i], self.layouts[i].shape, int(self.cell[i]), self.body.theta_radius
-                )
+                local = local_swept_share(self.state[i], self.shape, int(self.cell[i]), self.body.theta_radius)
             out[j] = theta_at(cfg, float(self.swept[i] / self.area[i]), local)
         return out
 
@@ -636,9 +663,7 @@ class SweepFieldVectorEnv(VectorEnv):
                 scale = self.dir_scale[heading]
                 steps = np.maximum(1, np.round((d + self.body.sensor_offset) / scale + 0.5)).astype(np.int64)
             band = cfg.sensor_model == "band"
-            kernels.ego_sense(
-                self.tables, ids, cells, heading, steps, self.body, band, self.blocked, self.reach_base[idx]
-            )
+            kernels.ego_sense(self.tables, ids, cells, heading, steps, self.body, band, self.blocked_bits)
             maps = kernels.ego_crops(self.tables, ids, cells, heading)
         else:
             if cfg.sensor_noise or cfg.sensor_model != "band":  # env by env (EgoMaps.sense_reading)
@@ -646,7 +671,8 @@ class SweepFieldVectorEnv(VectorEnv):
                     steps = tuple(int(k) for k in ks[j])  # the noise-free steps read above
                     self.egos[i].sense_reading(int(self.cell[i]), int(heading[j]), steps, d[j])
             else:
-                self.ego_batch.sense(self.cell[idx], heading, ks, self.body, self.blocked, self.reach_base[idx], rows)
+                slots = self.env_slot[idx]
+                self.ego_batch.sense(self.cell[idx], heading, ks, self.body, self.blocked_bits, slots, rows)
             maps = self.ego_batch.crops(self.state[idx], self.cell[idx], heading, rows)
         for j in np.flatnonzero(misread):  # the swept channel inverted in front: env by env
             i = envs[j]

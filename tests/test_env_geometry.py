@@ -327,9 +327,10 @@ def test_fast_layout_tables_equal_the_plain_computations():
         reach = flood_fill(cfree, lay.start)
         assert np.array_equal(reach, lay.reach)
         assert np.array_equal(dilate(np.pad(reach, r), r)[r:-r, r:-r], lay.working)
-        steps = ray_steps(~cfree).reshape(8, *lay.shape)
+        steps = np.minimum(ray_steps(~cfree), L.STEP_CAP).reshape(8, *lay.shape)  # readings capped at 255 steps
         inside = reach  # the cells a robot can stand on
         assert all(np.array_equal(steps[h][inside], lay.band_steps.reshape(8, *lay.shape)[h][inside]) for h in range(8))
+        assert lay.band_steps.dtype == np.uint8
 
 
 def test_dilate_matches_brute_force():

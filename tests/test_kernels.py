@@ -100,13 +100,15 @@ def test_kernels_count_by_hand():
     zero, ones = np.zeros(1, dtype=np.int64), np.ones(8, dtype=np.int64)
     front = np.zeros((8, 4), dtype=np.int64)
     front[0] = [0, 1, 2, 3]
-    band = np.full(64, 5, dtype=np.int16)
-    band[3] = 1  # facing east from cell 3 the body touches an obstacle within one step
+    band = np.full((1, 8, 8), 5, dtype=np.uint8)  # (slot, cell, heading)
+    band[0, 3, 0] = 1  # facing east from cell 3 the body touches an obstacle within one step
+    reach = np.packbits(np.ones(8, dtype=bool), bitorder="little")[None]  # every cell reachable, as bits
     known, b4, b16 = np.zeros((1, 8), np.int8), np.zeros((1, 3, 1, 2), np.int32), np.zeros((1, 3, 1, 1), np.int32)
     t = kernels.Tables(
-        *(state, zero, band, np.ones(8, dtype=bool), zero, zero, 8, ones, ones, ones * 10.0, ones * 0.0),
+        *(state, zero, band, band, reach, zero, 8, ones, ones, ones * 10.0, ones * 0.0),
         *(np.array([0, 1], dtype=np.int64), front, np.array([4, 0, 0, 0, 0, 0, 0, 0])),
         *(8, 1, 0, ones * 1.0, False, known, b4, b16),  # one row of 8 cells, no padding, a 1 px move, no maps
+        *kernels.front_runs(front, np.array([4, 0, 0, 0, 0, 0, 0, 0]), 8),
     )
     wide = t._replace(footprint=np.array([1, 2, 3]), ego=True)  # a footprint of 3, with egocentric maps
     gain = kernels.sweep(wide, np.array([0, 0]), np.array([0, 4]))
