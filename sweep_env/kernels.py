@@ -58,6 +58,8 @@ class Tables(NamedTuple):
     nrows: int
     pad: int
     move_length: np.ndarray
+    gain_max: np.ndarray
+    """(8,): Delta S_max of eq. (3) per heading."""
     ego: bool
     """Whether the envs keep egocentric maps: a sweep then also marks them (``known``, ``blocks4``, ``blocks16``)."""
     known: np.ndarray
@@ -68,6 +70,57 @@ class Tables(NamedTuple):
     runs: np.ndarray
     """(8, R, 2): per heading the front field's runs of row-contiguous cells (start offset, length): front_runs."""
     nruns: np.ndarray
+
+
+class Observing(NamedTuple):
+    """What the readings of a step need besides the tables: the config's ranges, theta and noise levels."""
+
+    dirs: np.ndarray
+    """(8, 3): sensors.SENSOR_DIRS."""
+    dir_scale: np.ndarray
+    """(8, 3): px per cell step of each sensor's direction."""
+    offset: float
+    close: float
+    far: float
+    theta: float
+    sensor_std: float
+    flip: float
+    len_std: float
+    ang_std: float
+
+
+class Readings(NamedTuple):
+    """Per env: the readings of a step (:func:`observe`, :func:`step`)."""
+
+    steps: np.ndarray
+    distances: np.ndarray
+    front_swept: np.ndarray
+    alpha: np.ndarray
+    misread: np.ndarray
+    code: np.ndarray
+
+
+class Moves(NamedTuple):
+    """Per env: what a step's move did (:func:`step`)."""
+
+    gain: np.ndarray
+    gain_max: np.ndarray
+    collided: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+
+
+def readings(n: int) -> Readings:
+    """Empty :class:`Readings` for n envs."""
+    return Readings(
+        np.empty((n, 3), dtype=np.int64),
+        np.empty((n, 3)),
+        np.empty(n),
+        np.empty(n, dtype=np.int64),
+        np.empty(n, dtype=bool),
+        np.empty(n, dtype=np.int64),
+    )
 
 
 AVAILABLE = numba is not None
@@ -163,6 +216,157 @@ def _blocked(t: Tables, i: int, h: int, c: int) -> bool:
     return t.band[t.slot[i], c, h] <= t.move_cells[h] or not _bit(t.reach, t.slot[i], c + t.move_flat[h])
 
 
+def _move_one(t: Tables, i: int, heading: np.ndarray, cell: np.ndarray, x: np.ndarray, y: np.ndarray) -> int:
+    """Env i's noise-free forward move: -1 if blocked, else the cells it newly swept (cell, x, y updated)."""
+    h, c = heading[i], cell[i]
+    if _blocked(t, i, h, c):
+        return -1
+    c += t.move_flat[h]
+    cell[i] = c
+    x[i] += t.move_dx[h]
+    y[i] += t.move_dy[h]
+    return _sweep_one(t, i, c)
+
+
+def _move_noisy_one(
+    t: Tables,
+    i: int,
+    z_len: float,
+    z_ang: float,
+    len_std: float,
+    ang_std: float,
+    heading: np.ndarray,
+    cell: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+) -> int:
+    """Env i's forward move under motion noise: dynamics.noisy_destination's operations, then the move rule
+    (Field.move_blocked): blocked (-1) when the band reading is at most the lattice cell steps spanned, or the
+    end cell is not free; else the cells it newly swept."""
+    h, c = heading[i], cell[i]
+    step = t.move_length[h] + len_std * z_len
+    angle = (45.0 * h + ang_std * z_ang) * RAD
+    nx, ny = x[i] + step * math.cos(angle), y[i] - step * math.sin(angle)
+    col, row = np.int64(math.floor(nx)) + t.pad, np.int64(math.floor(ny)) + t.pad
+    span = max(abs(col - c % t.stride), abs(row - c // t.stride))
+    if not (0 <= row < t.nrows and 0 <= col < t.stride):
+        return -1
+    end = row * t.stride + col
+    if t.band[t.slot[i], c, h] <= span or not _bit(t.reach, t.slot[i], end):
+        return -1
+    cell[i] = end
+    x[i], y[i] = nx, ny
+    return _sweep_one(t, i, end)
+
+
+def _front_one(t: Tables, i: int, h: int, c: int) -> tuple[int, int, bool]:
+    """(working, unswept, blocked) of env i's front field facing ``h`` at ``c``: its cells of state 1 or 2, of
+    state 1, and whether the forward move is blocked. Read row by row (``t.runs``), each row one loop."""
+    blocked = _blocked(t, i, h, c)
+    o = t.base[i] + c
+    total = 0
+    odd = 0
+    for r in range(t.nruns[h]):
+        a = o + t.runs[h, r, 0]
+        for v in t.flat_state[a : a + t.runs[h, r, 1]]:
+            total += v
+            odd += v & 1
+    return (total + odd) // 2, odd, blocked
+
+
+def _observe_one(
+    t: Tables, i: int, j: int, heading: np.ndarray, cell: np.ndarray, obs: Observing, draws: np.ndarray, out: Readings
+) -> None:
+    """Env i's readings into row j of ``out``: sensor steps and distances (sensor noise added), S'_t of eq. (2),
+    alpha (misread with the flip probability) and the 54-state code; ``draws`` row j: three sensor deviates and
+    the flip's uniform (columns 2-5 of noise.Deviates.raw; the vector env's _readings, element for element)."""
+    h, c = heading[i], cell[i]
+    slot = t.slot[i]
+    code = 0
+    for q in range(3):
+        k = t.sense[slot, c, obs.dirs[h, q]]
+        dist = (k - 0.5) * obs.dir_scale[h, q] - obs.offset
+        if obs.sensor_std:
+            dist = dist + obs.sensor_std * draws[j, 2 + q]
+        out.steps[j, q] = k
+        out.distances[j, q] = dist
+        code = code * 3 + (1 if dist < obs.close else 0) + (1 if dist < obs.far else 0)
+    working, unswept, blocked = _front_one(t, i, h, c)
+    fs = 1.0 if blocked or working == 0 else (working - unswept) / working
+    alpha = 1 if fs >= obs.theta else 0  # eq. (2)
+    misread = obs.flip > 0.0 and draws[j, 5] < obs.flip
+    if misread:
+        alpha = 1 - alpha
+    out.front_swept[j] = fs
+    out.alpha[j] = alpha
+    out.misread[j] = misread
+    out.code[j] = code * 2 + alpha
+
+
+def _observe(
+    t: Tables,
+    envs: np.ndarray,
+    heading: np.ndarray,
+    cell: np.ndarray,
+    obs: Observing,
+    draws: np.ndarray,
+    out: Readings,
+) -> None:
+    for j in range(envs.shape[0]):
+        _observe_one(t, envs[j], j, heading, cell, obs, draws, out)
+
+
+def _step(
+    t: Tables,
+    act: np.ndarray,
+    live: np.ndarray,
+    heading: np.ndarray,
+    cell: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    swept: np.ndarray,
+    steps: np.ndarray,
+    target: np.ndarray,
+    max_steps: int,
+    obs: Observing,
+    draws: np.ndarray,
+    out: Readings,
+    moves: Moves,
+) -> None:
+    """One step of every env: its move (noise-free, or with the motion deviates in columns 0-1 of ``draws``
+    under motion noise), its turn, eq. (3)'s reward, terminated, truncated, then its readings
+    (:func:`_observe_one`). Envs not ``live`` (a NEXT_STEP reset) ignore their action: reward 0, not done."""
+    noisy = obs.len_std != 0.0 or obs.ang_std != 0.0
+    for i in range(act.shape[0]):
+        h0 = heading[i]
+        gmax = t.gain_max[h0]
+        gain, collided = 0, False
+        if live[i]:
+            if act[i] == 0:
+                g = (
+                    _move_noisy_one(t, i, draws[i, 0], draws[i, 1], obs.len_std, obs.ang_std, heading, cell, x, y)
+                    if noisy
+                    else _move_one(t, i, heading, cell, x, y)
+                )
+                if g < 0:
+                    collided = True
+                else:
+                    gain = g
+                    swept[i] += g
+            else:
+                heading[i] = (h0 + 1) % 8 if act[i] == 1 else (h0 + 7) % 8
+            reward = 2.0 * gain / gmax - 1.0  # eq. (3)
+            if noisy and reward > 1.0:
+                reward = 1.0
+            moves.terminated[i] = swept[i] >= target[i]
+            moves.truncated[i] = max_steps > 0 and steps[i] >= max_steps
+        else:
+            reward = 0.0
+            moves.terminated[i] = moves.truncated[i] = False
+        moves.gain[i], moves.gain_max[i], moves.collided[i], moves.reward[i] = gain, gmax, collided, reward
+        _observe_one(t, i, i, heading, cell, obs, draws, out)
+
+
 def _forward(
     t: Tables,
     fwd: np.ndarray,
@@ -176,18 +380,11 @@ def _forward(
 ) -> None:
     """The noise-free forward moves of the envs ``fwd``: move those not blocked, sweep, count the gain."""
     for i in range(fwd.shape[0]):
-        if not fwd[i]:
-            continue
-        h, c = heading[i], cell[i]
-        if _blocked(t, i, h, c):
-            continue
-        c += t.move_flat[h]
-        cell[i] = c
-        x[i] += t.move_dx[h]
-        y[i] += t.move_dy[h]
-        moved[i] = True
-        gain[i] = _sweep_one(t, i, c)
-        swept[i] += gain[i]
+        if fwd[i]:
+            g = _move_one(t, i, heading, cell, x, y)
+            if g >= 0:
+                moved[i], gain[i] = True, g
+                swept[i] += g
 
 
 def _front_counts(
@@ -200,23 +397,10 @@ def _front_counts(
     blocked: np.ndarray,
 ) -> None:
     """Per env: the working (state 1 or 2) and the unswept (state 1) cells of its front field, and whether
-    its forward move is blocked. The front field is read row by row (``t.runs``: contiguous cells), so each row's
-    sum is one vectorised loop."""
-    state, runs, nruns = t.flat_state, t.runs, t.nruns
+    its forward move is blocked (:func:`_front_one`)."""
     for j in range(envs.shape[0]):
         i = envs[j]
-        h, c = heading[i], cell[i]
-        blocked[j] = _blocked(t, i, h, c)
-        o = t.base[i] + c
-        total = 0
-        odd = 0
-        for r in range(nruns[h]):
-            a = o + runs[h, r, 0]
-            for v in state[a : a + runs[h, r, 1]]:
-                total += v
-                odd += v & 1
-        sweepable[j] = (total + odd) // 2
-        unswept[j] = odd
+        sweepable[j], unswept[j], blocked[j] = _front_one(t, i, heading[i], cell[i])
 
 
 def front_runs(front: np.ndarray, front_len: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
@@ -252,33 +436,16 @@ def _forward_noisy(
     x: np.ndarray,
     y: np.ndarray,
     swept: np.ndarray,
-    sweep: bool,
     moved: np.ndarray,
     gain: np.ndarray,
 ) -> None:
-    """Noisy forward moves of the envs ``fwd``: dynamics.noisy_destination's operations, then the move rule
-    (Field.move_blocked): blocked when the band reading is at most the lattice cell steps spanned, or the end
-    cell is not free."""
+    """Noisy forward moves of the envs ``fwd`` (:func:`_move_noisy_one`)."""
     for i in range(fwd.shape[0]):
-        if not fwd[i]:
-            continue
-        h, c = heading[i], cell[i]
-        step = t.move_length[h] + len_std * z_len[i]
-        angle = (45.0 * h + ang_std * z_ang[i]) * RAD
-        nx, ny = x[i] + step * math.cos(angle), y[i] - step * math.sin(angle)
-        col, row = np.int64(math.floor(nx)) + t.pad, np.int64(math.floor(ny)) + t.pad
-        span = max(abs(col - c % t.stride), abs(row - c // t.stride))
-        if not (0 <= row < t.nrows and 0 <= col < t.stride):
-            continue
-        end = row * t.stride + col
-        if t.band[t.slot[i], c, h] <= span or not _bit(t.reach, t.slot[i], end):
-            continue
-        cell[i] = end
-        x[i], y[i] = nx, ny
-        moved[i] = True
-        if sweep:
-            gain[i] = _sweep_one(t, i, end)
-            swept[i] += gain[i]
+        if fwd[i]:
+            g = _move_noisy_one(t, i, z_len[i], z_ang[i], len_std, ang_std, heading, cell, x, y)
+            if g >= 0:
+                moved[i], gain[i] = True, g
+                swept[i] += g
 
 
 def _ego_sense(
@@ -430,6 +597,13 @@ if numba is not None:
     _ego_count, _ego_mark = _inline(_ego_count), _inline(_ego_mark)
     _sweep, _forward, _front_counts = _jit(_sweep), _jit(_forward), _jit(_front_counts)
     _uniform, _pair = _jit(_uniform), _jit(_pair)
+    _move_one, _move_noisy_one, _front_one, _observe_one = (
+        _inline(_move_one),
+        _inline(_move_noisy_one),
+        _inline(_front_one),
+        _inline(_observe_one),
+    )
+    _observe, _step = _jit(_observe), _jit(_step)
     _forward_noisy, _deviates, _destinations = _jit(_forward_noisy), _jit(_deviates), _jit(_destinations)
     _ego_sense = _jit(_ego_sense)
     _ego_crops = numba.njit(cache=True, nogil=True, parallel=True)(_ego_crops)
@@ -474,22 +648,62 @@ def forward_noisy(
     x: np.ndarray,
     y: np.ndarray,
     swept: np.ndarray,
-    sweep: bool,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(moved, gain) of the noisy forward moves of the envs ``fwd``; ``cell``, ``x``, ``y`` updated in place, and
-    with ``sweep`` the footprints swept and ``swept`` counted (else gain stays 0)."""
+    """(moved, gain) of the noisy forward moves of the envs ``fwd``; ``cell``, ``x``, ``y``, ``swept`` and the
+    state updated in place."""
     n = len(cell)
     moved, gain = np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64)
     len_std, ang_std = motion_noise
-    _forward_noisy(t, fwd, draws.z_len, draws.z_ang, len_std, ang_std, heading, cell, x, y, swept, sweep, moved, gain)
+    _forward_noisy(t, fwd, draws.z_len, draws.z_ang, len_std, ang_std, heading, cell, x, y, swept, moved, gain)
     return moved, gain
+
+
+def observe(
+    t: Tables, envs: np.ndarray, heading: np.ndarray, cell: np.ndarray, obs: Observing, draws: np.ndarray
+) -> Readings:
+    """The :class:`Readings` of the envs ``envs`` (``heading``, ``cell``: all envs'); ``draws`` (len(envs), 4):
+    each env's three sensor deviates and flip uniform (zeros without noise)."""
+    out = readings(len(envs))
+    _observe(t, envs, heading, cell, obs, draws, out)
+    return out
+
+
+def step(
+    t: Tables,
+    act: np.ndarray,
+    live: np.ndarray,
+    heading: np.ndarray,
+    cell: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    swept: np.ndarray,
+    steps: np.ndarray,
+    target: np.ndarray,
+    max_steps: int,
+    obs: Observing,
+    draws: np.ndarray,
+) -> tuple[Moves, Readings]:
+    """One step of every env in one compiled pass (:func:`_step`): the moves and their rewards, then the readings.
+    ``heading``, ``cell``, ``x``, ``y``, ``swept`` and the state are updated in place."""
+    n = len(act)
+    moves = Moves(
+        np.empty(n, dtype=np.int64),
+        np.empty(n, dtype=np.int64),
+        np.empty(n, dtype=bool),
+        np.empty(n),
+        np.empty(n, dtype=bool),
+        np.empty(n, dtype=bool),
+    )
+    out = readings(n)
+    _step(t, act, live, heading, cell, x, y, swept, steps, target, max_steps, obs, draws, out, moves)
+    return moves, out
 
 
 def deviates(seeds: np.ndarray, steps: np.ndarray) -> noise.Deviates:
     """:func:`sweep_env.noise.deviates`, compiled: the same deviates bit for bit."""
     out = np.empty((len(seeds), 6))
     _deviates(seeds, steps, out)
-    return noise.Deviates(out[:, 0], out[:, 1], out[:, 2:5], out[:, 5])
+    return noise.Deviates(out[:, 0], out[:, 1], out[:, 2:5], out[:, 5], out)
 
 
 def ego_sense(

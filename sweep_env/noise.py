@@ -87,6 +87,8 @@ class Deviates(NamedTuple):
     """(n, 3): the front, left and right sensors' (lanes 2-5)."""
     flip: np.ndarray
     """The swept flag's misread uniform (lane 6)."""
+    raw: np.ndarray
+    """(n, 6): the columns z_len, z_ang, the three sensor deviates and flip (the others are views of it)."""
 
 
 def deviates(seeds: np.ndarray, steps: np.ndarray) -> Deviates:
@@ -99,4 +101,4 @@ def deviates(seeds: np.ndarray, steps: np.ndarray) -> Deviates:
         out[j, 0:2] = normal_pair(seed, t, 0, MOTION)
         out[j, 2:5] = sensor_normals(seed, t, 0)
         out[j, 5] = uniform(seed, t, 0, FLIP)
-    return Deviates(out[:, 0], out[:, 1], out[:, 2:5], out[:, 5])
+    return Deviates(out[:, 0], out[:, 1], out[:, 2:5], out[:, 5], out)

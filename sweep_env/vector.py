@@ -182,10 +182,17 @@ class SweepFieldVectorEnv(VectorEnv):
         self.tables = kernels.Tables(
             *(self.flat_state, self.base, self.band_cm, self.sense_cm, self.reach_bits, self.env_slot, nc),
             *(self.move_flat, self.move_cells, self.move_dx, self.move_dy, self.footprint, self.front, self.front_len),
-            *(lay.stride, lay.shape[0], lay.pad, self.move_length, ego, known, blocks[4], blocks[16]),
+            *(lay.stride, lay.shape[0], lay.pad, self.move_length, self.gain_max, ego, known, blocks[4], blocks[16]),
             *kernels.front_runs(self.front, self.front_len, lay.stride),
         )
         self.all_envs = np.arange(n, dtype=np.int64)
+        self.observing = kernels.Observing(
+            *(sensors.SENSOR_DIRS, self.dir_scale, body.sensor_offset, cfg.close_range, cfg.far_range, cfg.theta),
+            *(cfg.sensor_noise, cfg.swept_flip_prob, *cfg.motion_noise),
+        )
+        self._no_draws = np.zeros((n, 6))  # the noise-free step's draws: none
+        # One compiled pass per step, where the kernels know every rule the config asks for.
+        self._fused = self._fast and cfg.theta_mode == "fixed" and not body.strip_upto
         self._allocated = True
         if self.pinned is not None:  # one slot, filled once
             self._fill_slot(0, self.pinned, episode_seed(cfg, None))
@@ -344,6 +351,14 @@ class SweepFieldVectorEnv(VectorEnv):
             act = np.where(live, act, 0)  # forward keeps the heading; live & (act == 0) moves only live envs
         self.steps += live
         draws = self._draws() if cfg.noisy else None  # this step's noise, every env at once
+        if self._fused:  # moves, rewards and readings of every env in one compiled pass
+            raw = draws.raw if draws is not None else self._no_draws
+            mv, r = kernels.step(
+                *(self.tables, act, live, self.heading, self.cell, self.x, self.y, self.swept, self.steps),
+                *(self.target, self.max_episode_steps or 0, self.observing, raw),
+            )
+            obs, info = self._finish(r, mv.gain, mv.gain_max, mv.collided, ALL)
+            return self._done(obs, mv.reward, mv.terminated, mv.truncated, info)
         h0 = self.heading  # replaced, not changed in place, below
         gain_max = self.gain_max[h0]
         gain = None
@@ -373,6 +388,12 @@ class SweepFieldVectorEnv(VectorEnv):
         truncated = live & (self.steps >= self.max_episode_steps) if self.max_episode_steps else np.zeros(n, bool)
         reward[reset] = 0.0
         obs, info = self._observe(gain, gain_max, collided, draws=draws)
+        return self._done(obs, reward, terminated, truncated, info)
+
+    def _done(
+        self, obs: Any, reward: np.ndarray, terminated: np.ndarray, truncated: np.ndarray, info: dict[str, Any]
+    ) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """The step's result, the envs that ended it reset now (SAME_STEP) or marked to reset next (NEXT_STEP)."""
         done = terminated | truncated
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             if done.any():
@@ -517,7 +538,7 @@ class SweepFieldVectorEnv(VectorEnv):
         cfg = self.config
         if self._fast:
             moved, gain = kernels.forward_noisy(
-                self.tables, fwd, draws, cfg.motion_noise, self.heading, self.cell, self.x, self.y, self.swept, True
+                self.tables, fwd, draws, cfg.motion_noise, self.heading, self.cell, self.x, self.y, self.swept
             )
             return moved, gain, fwd ^ moved
         moved = np.zeros(self.num_envs, dtype=bool)
@@ -603,6 +624,29 @@ class SweepFieldVectorEnv(VectorEnv):
             out[j] = theta_at(cfg, float(self.swept[i] / self.area[i]), local)
         return out
 
+    def _readings(self, idx: Any, draws: noise.Deviates | None) -> kernels.Readings:
+        """The sensor readings, S'_t, alpha and state codes of the envs ``idx`` with this step's noise ``draws``:
+        compiled where the kernels know the rule (fixed theta, no strip front field), else in NumPy."""
+        cfg = self.config
+        envs = self.all_envs[idx]
+        if self._fused:
+            raw = draws.raw if draws is not None else self._no_draws[: len(envs)]
+            return kernels.observe(self.tables, envs, self.heading, self.cell, self.observing, raw)
+        heading = self.heading[idx]
+        ks = self._sensor_steps(idx)
+        d = sensors.distance(ks, self.dir_scale[heading], self.body.sensor_offset)
+        if cfg.sensor_noise:
+            d += cfg.sensor_noise * draws.sensor  # the single env's d + std * z, element for element
+        rd = (d < cfg.close_range).astype(np.int64) + (d < cfg.far_range)
+        fs = self._front_swept(idx)
+        alpha = (fs >= self._theta(envs)).astype(np.int64)  # eq. (2)
+        misread = np.zeros(len(envs), dtype=bool)
+        if cfg.swept_flip_prob:
+            misread = draws.flip < cfg.swept_flip_prob
+            alpha ^= misread
+        code = sensors.state_code(rd[:, 0], rd[:, 1], rd[:, 2], alpha)
+        return kernels.Readings(ks, d, fs, alpha, misread, code)
+
     def _observe(
         self,
         gain: np.ndarray,
@@ -613,33 +657,26 @@ class SweepFieldVectorEnv(VectorEnv):
     ) -> tuple[Any, dict[str, Any]]:
         """The observations and infos of the envs ``idx`` (all by default), with this step's noise ``draws``
         (computed here when not given)."""
-        cfg = self.config
-        envs = range(self.num_envs) if isinstance(idx, slice) else [int(i) for i in idx]
-        n = len(envs)
-        heading = self.heading[idx]
-        ks = self._sensor_steps(idx)
-        d = sensors.distance(ks, self.dir_scale[heading], self.body.sensor_offset)
-        if draws is None and cfg.noisy:
+        if draws is None and self.config.noisy:
             draws = self._draws(idx)
-        if cfg.sensor_noise:
-            d += cfg.sensor_noise * draws.sensor  # the single env's d + std * z, element for element
-        rd = (d < cfg.close_range).astype(np.int64) + (d < cfg.far_range)
-        fs = self._front_swept(idx)
-        alpha = (fs >= self._theta(envs)).astype(np.int64)  # eq. (2)
-        misread = np.zeros(n, dtype=bool)
-        if cfg.swept_flip_prob:
-            misread = draws.flip < cfg.swept_flip_prob
-            alpha ^= misread
-        code = sensors.state_code(rd[:, 0], rd[:, 1], rd[:, 2], alpha)
+        return self._finish(self._readings(idx, draws), gain, gain_max, collided, idx)
+
+    def _finish(
+        self, r: kernels.Readings, gain: np.ndarray, gain_max: np.ndarray, collided: np.ndarray | None, idx: Any
+    ) -> tuple[Any, dict[str, Any]]:
+        """The observations and infos of the envs ``idx`` from their readings ``r``."""
+        cfg = self.config
+        heading = self.heading[idx]
+        n = len(r.code)
         values = {
             "coverage": self.swept[idx] / self.area[idx],
             "coverage_gain": gain / self.area[idx],
             "gain_cells": gain,
             "gain_max": gain_max,
-            "front_swept": fs,
+            "front_swept": r.front_swept,
             "position": self.pos[idx].copy(),
             "heading": heading.copy(),
-            "distances": d,
+            "distances": r.distances,
             "collided": np.zeros(n, dtype=bool) if collided is None else collided,
             "lower_bound_steps": self.lower[idx].copy(),
             "layout_seed": self.layout_seed[idx].copy(),
@@ -651,33 +688,39 @@ class SweepFieldVectorEnv(VectorEnv):
         for key, value in values.items():
             info[key], info[f"_{key}"] = value, every
         if cfg.obs_mode == "discrete":
-            return code, info
-        feats = observations.features(d, fs, misread, heading, alpha, cfg.far_range)
+            return r.code, info
+        feats = observations.features(r.distances, r.front_swept, r.misread, heading, r.alpha, cfg.far_range)
         if cfg.obs_mode == "features":
             return feats, info
-        rows = None if isinstance(idx, slice) else np.asarray(envs)
+        return {"maps": self._maps(r, idx), "features": feats}, info
+
+    def _maps(self, r: kernels.Readings, idx: Any) -> np.ndarray:
+        """The egocentric maps of the envs ``idx`` after sensing their readings ``r``."""
+        cfg = self.config
+        envs = self.all_envs[idx]
+        heading, cells, ks, d = self.heading[idx], self.cell[idx], r.steps, r.distances
+        rows = None if isinstance(idx, slice) else envs
         if self._fast:  # every sensor model, with or without noise, in the kernels
-            ids, cells = self.all_envs[idx], self.cell[idx]
             steps = ks
             if cfg.sensor_noise:  # the maps are built from what the sensors reported (sensors.steps_of)
                 scale = self.dir_scale[heading]
                 steps = np.maximum(1, np.round((d + self.body.sensor_offset) / scale + 0.5)).astype(np.int64)
             band = cfg.sensor_model == "band"
-            kernels.ego_sense(self.tables, ids, cells, heading, steps, self.body, band, self.blocked_bits)
-            maps = kernels.ego_crops(self.tables, ids, cells, heading)
+            kernels.ego_sense(self.tables, envs, cells, heading, steps, self.body, band, self.blocked_bits)
+            maps = kernels.ego_crops(self.tables, envs, cells, heading)
         else:
             if cfg.sensor_noise or cfg.sensor_model != "band":  # env by env (EgoMaps.sense_reading)
                 for j, i in enumerate(envs):
                     steps = tuple(int(k) for k in ks[j])  # the noise-free steps read above
-                    self.egos[i].sense_reading(int(self.cell[i]), int(heading[j]), steps, d[j])
+                    self.egos[i].sense_reading(int(cells[j]), int(heading[j]), steps, d[j])
             else:
                 slots = self.env_slot[idx]
-                self.ego_batch.sense(self.cell[idx], heading, ks, self.body, self.blocked_bits, slots, rows)
-            maps = self.ego_batch.crops(self.state[idx], self.cell[idx], heading, rows)
-        for j in np.flatnonzero(misread):  # the swept channel inverted in front: env by env
+                self.ego_batch.sense(cells, heading, ks, self.body, self.blocked_bits, slots, rows)
+            maps = self.ego_batch.crops(self.state[idx], cells, heading, rows)
+        for j in np.flatnonzero(r.misread):  # the swept channel inverted in front: env by env
             i = envs[j]
-            maps[j] = self.egos[i].crops(self.state[i], int(self.cell[i]), int(heading[j]), True)
-        return {"maps": maps, "features": feats}, info
+            maps[j] = self.egos[i].crops(self.state[i], int(cells[j]), int(heading[j]), True)
+        return maps
 
 
 def _front_share(sweepable: np.ndarray, unswept: np.ndarray, blocked: np.ndarray) -> np.ndarray:

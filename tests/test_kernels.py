@@ -107,7 +107,7 @@ def test_kernels_count_by_hand():
     t = kernels.Tables(
         *(state, zero, band, band, reach, zero, 8, ones, ones, ones * 10.0, ones * 0.0),
         *(np.array([0, 1], dtype=np.int64), front, np.array([4, 0, 0, 0, 0, 0, 0, 0])),
-        *(8, 1, 0, ones * 1.0, False, known, b4, b16),  # one row of 8 cells, no padding, a 1 px move, no maps
+        *(8, 1, 0, ones * 1.0, ones * 2, False, known, b4, b16),  # one row of 8 cells, no padding, a 1 px move
         *kernels.front_runs(front, np.array([4, 0, 0, 0, 0, 0, 0, 0]), 8),
     )
     wide = t._replace(footprint=np.array([1, 2, 3]), ego=True)  # a footprint of 3, with egocentric maps
@@ -125,14 +125,15 @@ def test_kernels_count_by_hand():
     assert moved.tolist() == [True] and gain.tolist() == [1] and (cell[0], x[0], swept[0]) == (2, 10.5, 1)
     assert state.tolist() == [0, 1, 2, 2, 2, 2, 1, 0]  # the footprint at cell 2 is cells 2 and 3
     # A noisy move (the move rule): from x = 1.5 a step of 1 + 0.5 * 1 px ends at x = 3.0, cell 3, two cells on.
-    draws = noise.Deviates(np.ones(1), np.zeros(1), np.zeros((1, 3)), np.zeros(1))
+    raw = np.array([[1.0, 0, 0, 0, 0, 0]])
+    draws = noise.Deviates(raw[:, 0], raw[:, 1], raw[:, 2:5], raw[:, 5], raw)
     cell, x, y = np.array([1]), np.array([1.5]), np.array([0.5])
     state[3:5] = 1  # unswept again: the footprint at cell 3 gains both
-    moved, gain = kernels.forward_noisy(t, np.ones(1, dtype=bool), draws, (0.5, 0.0), heading, cell, x, y, swept, True)
+    moved, gain = kernels.forward_noisy(t, np.ones(1, dtype=bool), draws, (0.5, 0.0), heading, cell, x, y, swept)
     assert moved.tolist() == [True] and (cell[0], x[0], y[0]) == (3, 3.0, 0.5) and gain.tolist() == [2]
     # From cell 3 the band reads 1 step: a move that spans 2 cells is blocked, and the robot stays.
     x[0] = 3.5
-    moved, gain = kernels.forward_noisy(t, np.ones(1, dtype=bool), draws, (0.5, 0.0), heading, cell, x, y, swept, True)
+    moved, gain = kernels.forward_noisy(t, np.ones(1, dtype=bool), draws, (0.5, 0.0), heading, cell, x, y, swept)
     assert moved.tolist() == [False] and (cell[0], x[0]) == (3, 3.5)
 
 
