@@ -48,12 +48,33 @@ def check_choice(name: str, v: Any, choices: tuple[str, ...]) -> str:
     return v
 
 
+def split_of(seed: int) -> str | None:
+    """The split a layout seed lies in: 'train' ([0, 2**31)), 'test' (TEST_LAYOUT_SEEDS: 2**31 .. 2**31 + 99), or
+    None (neither)."""
+    if 0 <= seed < TRAIN_SEEDS:
+        return "train"
+    return "test" if TRAIN_SEEDS <= seed < TRAIN_SEEDS + TEST_SEEDS else None
+
+
+def check_split(name: str, seed: int, split: str | None) -> None:
+    """A ValueError naming ``name`` if ``split`` is given and layout seed ``seed`` does not lie in it."""
+    if split is not None and split_of(seed) != split:
+        where = split_of(seed)
+        raise ValueError(
+            f"{name}={seed} lies {'in the ' + where + ' split' if where else 'in neither split'}, but "
+            f"layout_split={split!r}: the train split is the seeds [0, 2**31), the test split TEST_LAYOUT_SEEDS "
+            f"(2**31 .. 2**31 + {TEST_SEEDS - 1}); leave layout_split out to pin any seed"
+        )
+
+
 FRONT_FIELDS = ("crescent", "footprint", "strip")
 LAYOUT_SPLITS = ("train", "test")
 THETA_MODES = ("fixed", "local", "schedule")
 LAYOUT_FAMILIES = ("rects", "rooms", "corridors", "clutter", "floorplans")
 TRAIN_SEEDS = 2**31
 """The train split is the layout seeds [0, TRAIN_SEEDS); the test split lies above it."""
+TEST_SEEDS = 100
+"""The test split: the TEST_SEEDS layout seeds TRAIN_SEEDS, TRAIN_SEEDS + 1, ... (sweep_env.TEST_LAYOUT_SEEDS)."""
 MAX_LAYOUT_SEED = 2**63 - 1
 OBS_MODES = ("discrete", "features", "egocentric")
 SENSOR_MODELS = ("band", "ray")
@@ -116,8 +137,11 @@ class SweepConfig:
     layout_seed: int | None = None
     """Pin the env to this one layout (the paper's protocol: learn in one field). None: a layout per reset, drawn
     with the env's generator from ``layout_seeds`` or else from the ``layout_split``."""
-    layout_split: str = "train"
-    """Where an unpinned env draws its layouts: 'train' (seeds [0, 2**31)) or 'test' (``TEST_LAYOUT_SEEDS``)."""
+    layout_split: str | None = None
+    """The split an env keeps to: 'train' (seeds [0, 2**31)) or 'test' (``TEST_LAYOUT_SEEDS``). An unpinned env
+    draws its layouts from it; with a split given, every layout seed the env is asked for (``layout_seed``,
+    ``layout_seeds``, ``reset(options=...)``) must lie in it. None: an unpinned env draws from the train split,
+    and a pinned or asked-for seed may be any."""
     layout_seeds: tuple[int, ...] | None = None
     """A set of layout seeds to draw from at each reset (uniformly, with the env's generator)."""
     num_layouts: int | None = None
@@ -216,15 +240,19 @@ class SweepConfig:
         set_(self, "coverage_goal", check_real("coverage_goal", self.coverage_goal, 0.0, 1.0, lo_open=True))
         if self.layout_seed is not None:
             set_(self, "layout_seed", check_int("layout_seed", self.layout_seed, 0, MAX_LAYOUT_SEED))
-        check_choice("layout_split", self.layout_split, LAYOUT_SPLITS)
+        if self.layout_split is not None:
+            check_choice("layout_split", self.layout_split, LAYOUT_SPLITS)
         check_choice("layout_family", self.layout_family, LAYOUT_FAMILIES)
-        if self.layout_seed is not None and self.layout_split != "train":
-            raise ValueError(
-                "layout_seed pins one layout: it cannot be combined with layout_split (a split to draw from)"
-            )
+        if self.layout_seed is not None:
+            check_split("layout_seed", self.layout_seed, self.layout_split)
         set_(self, "start_layout", check_int("start_layout", self.start_layout, 0, TRAIN_SEEDS - 1))
         seeds = self.layout_seeds
         if self.num_layouts is not None:
+            if self.layout_split == "test":
+                raise ValueError(
+                    "num_layouts takes the first seeds of the train split: it cannot be combined with "
+                    "layout_split='test' (give layout_seeds from TEST_LAYOUT_SEEDS for a part of the test split)"
+                )
             n = check_int("num_layouts", self.num_layouts, 1, TRAIN_SEEDS - self.start_layout)
             if seeds is not None:
                 raise ValueError("give layout_seeds or num_layouts (with start_layout), not both")
@@ -238,13 +266,12 @@ class SweepConfig:
             if isinstance(seeds, str | bytes) or not hasattr(seeds, "__len__") or not len(seeds):
                 raise ValueError(f"layout_seeds must be a non-empty sequence of integers, got {seeds!r}")
             seeds = tuple(check_int(f"layout_seeds[{k}]", s, 0, MAX_LAYOUT_SEED) for k, s in enumerate(seeds))
+            for k, s in enumerate(seeds):
+                check_split(f"layout_seeds[{k}]", s, self.layout_split)
             set_(self, "layout_seeds", seeds)
             set_(self, "layout_pool", seeds)
-        if self.layout_pool is not None:
-            if self.layout_seed is not None:
-                raise ValueError("layout_seed pins one layout: it cannot be combined with layout_seeds or num_layouts")
-            if self.layout_split != "train":
-                raise ValueError("layout_split chooses among all seeds of a split: leave it out with layout_seeds")
+        if self.layout_pool is not None and self.layout_seed is not None:
+            raise ValueError("layout_seed pins one layout: it cannot be combined with layout_seeds or num_layouts")
         set_(self, "sensor_noise", check_real("sensor_noise", self.sensor_noise, 0.0))
         mn = self.motion_noise
         if _is_real(mn):

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from sweep_env import geometry
-from sweep_env.config import MAX_LAYOUT_SEED, TRAIN_SEEDS, SweepConfig, check_int
+from sweep_env.config import MAX_LAYOUT_SEED, TEST_SEEDS, TRAIN_SEEDS, SweepConfig, check_int, check_split
 
 OBSTACLE_PLACEMENT_TRIES = 100  # per obstacle, before the request is declared impossible
 # A generated family's draw is redrawn unless a robot passage_slack(radius) px wider sweeps PASSAGE_SHARE of its
@@ -27,11 +27,13 @@ def passage_slack(radius: int) -> int:
 # Values of the per-cell sweep state array.
 NOT_WORKING, UNSWEPT, SWEPT = 0, 1, 2
 
-TEST_LAYOUT_SEEDS: tuple[int, ...] = tuple(range(TRAIN_SEEDS, TRAIN_SEEDS + 100))
-"""The test split: 100 fixed layout seeds, 2**31 to 2**31 + 99, the same for every layout family. The train split,
-which an unpinned env draws from by default, is the seeds [0, 2**31): the two never meet. The compare protocol's
-and the reproduction's trial fields (layout seeds 0-9) lie in the train split, as in the paper, which learns and
-is measured in one field."""
+TEST_LAYOUT_SEEDS: tuple[int, ...] = tuple(range(TRAIN_SEEDS, TRAIN_SEEDS + TEST_SEEDS))
+"""The test split: 100 fixed layout seeds, 2**31 to 2**31 + 99. One list serves every layout family: a layout is
+drawn from ``default_rng(seed)`` by the family's own generator, so the same seed gives unrelated layouts in two
+families, and no family's test layout is any family's train layout (the train split is the seeds [0, 2**31),
+which an unpinned env draws from by default: the two never meet). The compare protocol's and the reproduction's
+trial fields (layout seeds 0-19) lie in the train split, as in the paper, which learns and is measured in one
+field."""
 CUSTOM_LAYOUT = -1
 STEP_CAP = 255
 """Sensor and band readings are lattice cell steps up to this (uint8 tables): a longer ray reads STEP_CAP, 254.5 px
@@ -356,7 +358,9 @@ def reset_layout_seed(cfg: SweepConfig, options: dict[str, Any] | None, allowed:
         return None
     if cfg.obstacle_grid is not None or cfg.layout_seed is not None:
         raise ValueError("reset options: layout_seed chooses the layout of an unpinned env, but this env is pinned")
-    return check_int("reset options: layout_seed", options["layout_seed"], 0, MAX_LAYOUT_SEED)
+    seed = check_int("reset options: layout_seed", options["layout_seed"], 0, MAX_LAYOUT_SEED)
+    check_split("reset options: layout_seed", seed, cfg.layout_split)
+    return seed
 
 
 def layout_family(cfg: SweepConfig) -> str:

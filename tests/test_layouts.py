@@ -112,10 +112,31 @@ def test_reset_options_are_checked():
         ({"start_layout": 5}, "start_layout needs num_layouts"),
         ({"layout_split": "val"}, "layout_split"),
         ({"layout_seed": 1, "layout_seeds": [2]}, "cannot be combined"),
-        ({"layout_seeds": [1], "layout_split": "test"}, "leave it out"),
+        ({"layout_seeds": [1], "layout_split": "test"}, r"layout_seeds\[0\]=1 lies in the train split"),
     ]:
         with pytest.raises(ValueError, match=msg):
             SweepFieldEnv(**TINY, **bad)
+
+
+def test_an_env_with_a_split_refuses_the_other_splits_seeds_in_every_path():
+    test_seed, train_seed = sweep_env.TEST_LAYOUT_SEEDS[0], 7
+    for split, bad, good in (("test", train_seed, test_seed), ("train", test_seed, train_seed)):
+        other = "train" if split == "test" else "test"
+        msg = f"lies in the {other} split, but layout_split='{split}'"
+        for kwargs in ({"layout_seed": bad}, {"layout_seeds": [good, bad]}):
+            with pytest.raises(ValueError, match=msg):
+                SweepFieldEnv(layout_split=split, **TINY, **kwargs)
+        for env in (SweepFieldEnv(layout_split=split, **TINY), SweepFieldVectorEnv(2, layout_split=split, **TINY)):
+            with pytest.raises(ValueError, match="reset options: layout_seed=.* " + msg):
+                env.reset(options={"layout_seed": bad})
+            env.reset(options={"layout_seed": good})  # its own split's seed is fine
+        assert SweepFieldEnv(layout_split=split, layout_seed=good, **TINY).reset()[1]["layout_seed"] == good
+    with pytest.raises(ValueError, match="lies in neither split"):
+        SweepFieldEnv(layout_split="test", layout_seed=2**40, **TINY)
+    with pytest.raises(ValueError, match="num_layouts takes the first seeds of the train split"):
+        SweepFieldEnv(layout_split="test", num_layouts=10, **TINY)
+    # Without a split an env may be pinned to any seed, as the protocols' evaluation envs are.
+    assert SweepFieldEnv(layout_seed=test_seed, **TINY).reset()[1]["layout_seed"] == test_seed
 
 
 def test_the_cache_is_bounded_and_least_recently_used_first_out():
