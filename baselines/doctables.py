@@ -1,4 +1,5 @@
-"""The tables of the documentation site that come from the code: keywords, presets, agents, verdict rules.
+"""The tables of the documentation site that come from the code: keywords, presets, agents, verdict rules,
+benchmark suites.
 
 ``python -m baselines.doctables docs/generated`` writes them as Markdown; the site includes those files, and
 tests/test_docs.py checks that the files in docs/generated/ are what this module writes now.
@@ -83,11 +84,27 @@ def rule_table() -> str:
     return "\n".join(rows) + "\n"
 
 
+def suite_table() -> str:
+    """Every benchmark suite (sweep_env.benchmark.SUITES): its tracks, training sets and budget."""
+    from sweep_env.benchmark import SUITES
+
+    rows = [
+        "| suite | what it measures | tracks | evaluation episodes | step cut | budget (env steps) |",
+        "| --- | --- | ---: | ---: | ---: | ---: |",
+    ]
+    for s in SUITES.values():
+        episodes = sum(len(t.seeds) * t.episodes for t in s.tracks)
+        cuts = ", ".join(f"{c:,}" for c in sorted({t.max_steps for t in s.tracks}))
+        rows.append(f"| `{s.id}` | {_cell(s.description)} | {len(s.tracks)} | {episodes} | {cuts} | {s.budget:,} |")
+    return "\n".join(rows) + "\n"
+
+
 TABLES = {
     "keywords.md": keyword_table,
     "presets.md": preset_table,
     "agents.md": agent_table,
     "verdict_rules.md": rule_table,
+    "suites.md": suite_table,
 }
 
 

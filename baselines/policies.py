@@ -75,6 +75,10 @@ class RandomBounce(_Fixed):
     def begin_episode(self, obs: int) -> None:
         self._bumps = self._turns = 0
 
+    def seed_actions(self, seed: int) -> None:
+        """Reseed the RNG the turns draw from (a frozen evaluation reseeds it per episode)."""
+        self.rng = random.Random(seed)
+
     def act(self, obs: int) -> int:
         if self._turns:
             self._turns -= 1
@@ -97,6 +101,10 @@ class RandomPolicy(_Fixed):
     def __init__(self, seed: int | None = None, n_actions: int = 3) -> None:
         self.rng = random.Random(seed)
         self.n_actions = n_actions
+
+    def seed_actions(self, seed: int) -> None:
+        """Reseed the RNG the actions draw from."""
+        self.rng = random.Random(seed)
 
     def act(self, obs: int) -> int:
         return self.rng.randrange(self.n_actions)

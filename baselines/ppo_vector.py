@@ -39,9 +39,9 @@ from gymnasium.vector import AutoresetMode
 from torch import nn
 
 import sweep_env
-from lcrs_agent.runner import EpisodeResult
 from sweep_env.config import check_choice, check_int, check_real
 from sweep_env.files import write_bytes
+from sweep_env.runner import EpisodeResult
 
 OBS_MODES = ("features", "egocentric")
 FORMAT = "sweepfield-ppo-vector"

@@ -24,7 +24,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from lcrs_agent.runner import EpisodeResult, TrackEpisodes
+from sweep_env.runner import EpisodeResult, TrackEpisodes
 
 HYPERPARAMS: dict[str, dict[str, Any]] = {
     "dqn": {

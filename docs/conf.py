@@ -21,7 +21,15 @@ write_all(Path(__file__).parent / "generated")
 project = "sweepfield"
 author = "the sweepfield team"
 release = version = __version__
-extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.mathjax", "sphinx.ext.viewcode"]
+copyright = "2026, the sweepfield team"
+# sphinx-mathjax-offline bundles MathJax and points mathjax_path at the copy: equations render without a network.
+extensions = [
+    "myst_parser",
+    "sphinx.ext.autodoc",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+    "sphinx-mathjax-offline",
+]
 myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 3
 source_suffix = {".md": "markdown"}

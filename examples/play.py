@@ -1,8 +1,8 @@
 """Drive the robot from the keyboard: ``python examples/play.py [--env-id SweepField-Small-v0]``.
 
-Up arrow or W: forward; left arrow or A: rotate left 45 degrees; right arrow or D: rotate right. The robot moves
-only while a key is held (``gymnasium.utils.play`` with ``wait_on_player``); the window shows the field, and
-the terminal each step's reward and coverage. Needs a display (pygame).
+Keys: Up or W forward; Left or A rotate left 45 degrees; Right or D rotate right; R a new episode; Esc, Q or
+closing the window quits. A held key repeats one action every 150 ms (``--repeat-ms``). The window shows the
+field, the terminal each step's reward and coverage. Needs a display (pygame).
 """
 
 from __future__ import annotations
@@ -10,12 +10,12 @@ from __future__ import annotations
 import argparse
 
 import gymnasium as gym
-from gymnasium.utils.play import play
 
-import sweep_env  # noqa: F401  (registers the ids)
+import sweep_env
+from sweep_env.play import REPEAT_MS, play
 
 
-def show(obs, next_obs, action, reward, terminated, truncated, info) -> None:
+def show(action: int, reward: float, info: dict) -> None:
     print(f"action {sweep_env.ACTION_NAMES[action]:12s} reward {reward:+.2f}  coverage {info['coverage']:.1%}")
 
 
@@ -24,9 +24,11 @@ def main() -> None:
     p.add_argument("--env-id", default="SweepField-Small-v0", choices=sorted(sweep_env.PRESETS))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--zoom", type=float, default=2.0)
+    p.add_argument("--repeat-ms", type=int, default=REPEAT_MS, help="ms between the actions of a held key")
     args = p.parse_args()
     env = gym.make(args.env_id, render_mode="rgb_array")
-    play(env, fps=15, zoom=args.zoom, seed=args.seed, wait_on_player=True, callback=show)
+    steps = play(env, seed=args.seed, zoom=args.zoom, repeat_ms=args.repeat_ms, on_step=show)
+    print(f"{steps} steps")
 
 
 if __name__ == "__main__":

@@ -8,9 +8,9 @@ from lcrs_agent.agent import LCRSAgent
 from lcrs_agent.checkpoint import CheckpointError
 from lcrs_agent.config import LCRSConfig
 from lcrs_agent.macro import Macro, MacroSet
-from lcrs_agent.runner import COVERAGE_MARKS, EpisodeResult, Policy, run_episode
 from lcrs_agent.train import EpisodeRecord, evaluate, train
 from lcrs_agent.variants import VARIANTS, make_variant, make_variant_env, variant_config
+from sweep_env.runner import COVERAGE_MARKS, EpisodeResult, Policy, run_episode
 
 __all__ = [
     "COVERAGE_MARKS",

@@ -1,8 +1,8 @@
 """Several robots: the one team runner (any number of robots, one included) and LCRS teams.
 
 ``run_team_episode(env, policies)`` drives a PettingZoo parallel env (``sweep_env.parallel_env``) with one
-:class:`~lcrs_agent.runner.Policy` per robot, through the same per-robot bookkeeping as
-:func:`~lcrs_agent.runner.run_episode`; with one robot it gives exactly what ``run_episode`` gives on
+:class:`~sweep_env.runner.Policy` per robot, through the same per-robot bookkeeping as
+:func:`~sweep_env.runner.run_episode`; with one robot it gives exactly what ``run_episode`` gives on
 SweepField-v0 (a test checks it). LCRS teams are *independent* (one agent per robot, each with its own macros
 and values) or *shared* (every robot updates one set of macros and values; each keeps its own application and
 history, so that eq. (11)'s consecutive experiences are one robot's).
@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from lcrs_agent.agent import LCRSAgent
-from lcrs_agent.runner import EpisodeResult, EpisodeTracker, Policy, episode_seed
 from lcrs_agent.variants import variant_config
+from sweep_env.runner import EpisodeResult, EpisodeTracker, Policy, episode_seed
 
 MOTION = ("forward", "path_px", "rotations", "blocked", "gained", "gain_max_sum")
 

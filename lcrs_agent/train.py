@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 
 from lcrs_agent.agent import LCRSAgent
-from lcrs_agent.runner import EpisodeResult, episode_seed, run_episode
+from sweep_env.runner import EpisodeResult, episode_seed, run_episode
 
 CSV_COLUMNS = ("episode", "steps", "applications", "return", "coverage", "n_macros", "max_macro_length", "seconds")
 

@@ -87,11 +87,19 @@ def make_variant_env(name: str, **env_kwargs: Any) -> gym.Env:
     """``SweepField-v0`` as the variant sees it (with ``HideSweptFlag`` for sarsa and sarsa_m)."""
     import sweep_env
 
-    spec = variant_spec(name)
+    variant_spec(name)  # a clear error for an unknown variant, before any env is made
     mode = env_kwargs.get("obs_mode", "discrete")
     if mode != "discrete":
         raise ValueError(f"obs_mode={mode!r}: the tabular variants read the paper's 54 states, obs_mode='discrete'")
-    env = gym.make(sweep_env.ENV_ID, **env_kwargs)
+    return variant_wrap(name, gym.make(sweep_env.ENV_ID, **env_kwargs))
+
+
+def variant_wrap(name: str, env: gym.Env) -> gym.Env:
+    """A SweepField-v0 env as variant ``name`` sees it: its swept flag hidden (sarsa, sarsa_m) or read through a
+    belief (lcrs_robust)."""
+    import sweep_env
+
+    spec = variant_spec(name)
     if spec.belief:
         from lcrs_agent.belief import BeliefFlag
 

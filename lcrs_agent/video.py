@@ -8,8 +8,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from lcrs_agent.runner import EpisodeResult, Policy, run_episode
 from sweep_env.files import replacing
+from sweep_env.runner import EpisodeResult, Policy, run_episode
 
 
 class _FrameTap(gym.Wrapper):

@@ -333,6 +333,8 @@ class SweepFieldVectorEnv(VectorEnv):
         return self._observe(zero, self.gain_max[self.heading], np.zeros(n, dtype=bool))
 
     def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """One step of every env with ``actions`` (N action ids): observations, rewards (eq. 3), terminated,
+        truncated and infos as arrays; an env whose episode ended is reset as its ``autoreset_mode`` says."""
         if not self._allocated:
             raise RuntimeError("call reset() before step()")
         act = np.asarray(actions)

@@ -23,4 +23,5 @@ class HideSweptFlag(gym.ObservationWrapper):
         self.observation_space = spaces.Discrete(N_STATES_NO_ALPHA)
 
     def observation(self, observation: int) -> int:
+        """The 27-state code of a 54-state observation: ``observation // 2`` (alpha is its lowest digit)."""
         return int(observation) // 2

@@ -42,3 +42,21 @@ def test_readme_links_resolve():
     for target in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", readme):
         if not target.startswith("http"):
             assert (ROOT / target).exists(), target
+
+
+def test_the_link_checker_finds_a_missing_page_and_a_missing_anchor(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("check_links", ROOT / ".ci" / "check_links.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "index.html").write_text(
+        '<a href="sub/page.html#there">ok</a> <a href="sub/page.html#gone">no anchor</a> '
+        '<img src="missing.png"> <a href="https://example.org/x">external</a> <a href="#top" id="top">self</a>'
+    )
+    (tmp_path / "sub" / "page.html").write_text('<h1 id="there">t</h1><a href="../index.html#top">back</a>')
+    assert mod.broken_links(tmp_path) == [
+        "index.html: sub/page.html#gone (no anchor #gone)",
+        "index.html: missing.png (no such file)",
+    ]

@@ -444,7 +444,7 @@ def test_copy_primitives_adds_the_combination_and_leaves_the_step0_rule_childles
 def _corner_stay(variant: str) -> tuple[int, list[tuple[int, int]], LCRSAgent]:
     """Trial 4 of experiment 1 at theta = 100 % (layout 4, seed 4) trained for 61 episodes, then episode 61:
     the longest run of steps on one cell, the (state, action) pairs of that run, and the agent."""
-    from lcrs_agent.runner import episode_seed
+    from sweep_env.runner import episode_seed
 
     env, agent = make_variant(variant, seed=4, layout_seed=4, theta=1.0, max_episode_steps=30_000)
     train(env, agent, 61, seed=4)

@@ -8,8 +8,8 @@ import pytest
 
 from baselines.planners import BAStar, PoseObservation, SpiralSTC
 from lcrs_agent import Policy, run_episode
-from lcrs_agent.runner import episode_seed
 from sweep_env import geometry
+from sweep_env.runner import episode_seed
 
 
 def room_and_corridor() -> str:

@@ -9,7 +9,7 @@ import torch
 from baselines.experiments.protocol import run_trial
 from baselines.policies import RandomPolicy
 from baselines.ppo_vector import PPOVector, PPOVectorConfig, gae
-from lcrs_agent.runner import run_episode
+from sweep_env.runner import run_episode
 
 TINY = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25)}
 

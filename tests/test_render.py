@@ -83,3 +83,30 @@ def test_streamed_video_and_png(tmp_path):
     assert sorted(f.name for f in tmp_path.iterdir()) == ["ep.mp4", "f.png"]
     with pytest.raises(ValueError, match="render_mode='rgb_array'"):
         record_episode(gym.make("SweepField-v0", **SMALL), RandomBounce(seed=0), tmp_path / "x.mp4")
+
+
+def test_play_steps_on_a_key_press_and_quits_on_q_esc_or_close(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    import pygame
+
+    from sweep_env.play import play
+
+    def post(*events):
+        pygame.display.init()  # play's window opens on this display; the queue holds the events until read
+        for e in events:
+            pygame.event.post(e)
+
+    env = gym.make("SweepField-Small-v0", render_mode="rgb_array")
+    seen = []
+    for quit_event in (
+        pygame.event.Event(pygame.KEYDOWN, key=pygame.K_q),
+        pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE),
+        pygame.event.Event(pygame.QUIT),
+    ):
+        presses = [pygame.event.Event(pygame.KEYDOWN, key=k) for k in (pygame.K_UP, pygame.K_LEFT, pygame.K_d)]
+        post(*presses, quit_event)
+        steps = play(env, seed=0, on_step=lambda a, r, info: seen.append(a))
+        assert steps == 3
+    assert seen == [0, 1, 2] * 3
+    with pytest.raises(ValueError, match="render_mode='rgb_array'"):
+        play(gym.make("SweepField-Small-v0"))

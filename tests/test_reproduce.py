@@ -20,7 +20,7 @@ from baselines.experiments.plan import FIG5_MARKS, QUICK, Plan, fig5_ratio, plan
 from baselines.experiments.protocol import TrialRecord, window_mean
 from baselines.experiments.report import STAT_HEAD, build_report
 from baselines.experiments.reproduce import reproduce
-from baselines.experiments.stats import spearman
+from sweep_env.stats import spearman
 
 TINY_ENV = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25), "max_episode_steps": 3000}
 TINY = Plan(
@@ -45,12 +45,16 @@ TINY = Plan(
     noise_flips=(0.0, 0.2),
     noise_motion=(1.0,),
     noise_sensor=(),
-    gen_learners=("lcrs", "ppo_vector"),
+    gen_learners=("lcrs",),
     gen_fixed=("ba_star",),
     gen_seeds=1,
+    gen_suites=("heldout-v1",),
     gen_budget=2000,
-    gen_layouts=1,
-    gen_max_steps=3000,
+    gen_limit=1,
+    levels_agents=("lcrs",),
+    levels_families=("rects",),
+    levels_seeds=1,
+    levels_budget=2000,
 )
 
 
@@ -94,23 +98,35 @@ def test_plan_checks_the_deep_budget_fields_and_old_quick_folders_keep_their_pla
     old = {k: v for k, v in QUICK.to_dict().items() if not k.startswith("deep_long")}
     (tmp_path / "plan.json").write_text(json.dumps(old))
     assert Plan.load(tmp_path / "plan.json") == QUICK and QUICK.deep_long_agents == ()
-    # A full folder from before gen_sb3_seeds keeps the seeds its SB3 runs had.
-    old = {k: v for k, v in Plan().to_dict().items() if k != "gen_sb3_seeds"}
+    # A folder from before the benchmark's suites: experiment 6's old fields are dropped, the new ones default.
+    old = {**Plan().to_dict(), "gen_layouts": 20, "gen_max_steps": 20_000}
     (tmp_path / "plan.json").write_text(json.dumps(old))
-    assert Plan.load(tmp_path / "plan.json").gen_sb3_seeds == 3
+    assert Plan.load(tmp_path / "plan.json") == Plan()
+    with pytest.raises(ValueError, match="gen_suites: suite must be one of"):
+        Plan(gen_suites=("heldout-v7",))
+    with pytest.raises(ValueError, match="families: 'corridors' is not in suite levels-v1"):
+        Plan(levels_families=("corridors",))
     (tmp_path / "plan.json").write_text(json.dumps({**old, "gen_fixed": ["ba_star_full"]}))
     with pytest.raises(ValueError, match="is not a plan this version can run: gen_fixed: unknown agent 'ba_star_full'"):
         Plan.load(tmp_path / "plan.json")
 
 
-def test_experiment_6_gives_sb3_learners_their_own_seed_count():
-    from baselines.experiments.plan import generalize_runs
+def test_experiment_6_gives_each_kind_its_seeds_and_suites():
+    from baselines.experiments.plan import generalize_runs, levels_runs
 
-    plan = Plan(gen_learners=("lcrs", "ppo", "dqn", "ppo_vector"), gen_fixed=("ba_star",), gen_seeds=3)
-    seeds = {}
-    for spec in generalize_runs(plan):
-        seeds.setdefault(spec.agent, []).append(spec.trial)
-    assert seeds == {"lcrs": [0, 1, 2], "ppo": [0], "dqn": [0], "ppo_vector": [0, 1, 2], "ba_star": [0]}
+    plan = Plan(gen_learners=("lcrs", "ppo"), gen_fixed=("ba_star", "random_bounce"), gen_seeds=3, gen_sb3_seeds=2)
+    runs: dict[tuple[str, str], list[int]] = {}
+    for suite, agent, seed, spec in generalize_runs(plan):
+        runs.setdefault((agent, suite), []).append(seed)
+        assert spec.trial == seed and spec.suite["suite"] == suite
+    assert runs == {
+        ("lcrs", "heldout-v1"): [0, 1, 2],
+        ("lcrs", "indist-v1"): [0] * 5 + [1] * 5 + [2] * 5,  # one run per family's training set
+        ("ppo", "heldout-v1"): [0, 1],  # SB3's: its own seeds, on gen_sb3_suites
+        ("ba_star", "heldout-v1"): [0],  # a planner: one seed; its indist-v1 episodes are these
+        ("random_bounce", "heldout-v1"): [0, 1, 2],
+    }
+    assert len(levels_runs(plan)) == 2 * 3 * 2 * 5  # 2 agents x 3 seeds x 2 families x 5 training-set sizes
     with pytest.raises(ValueError, match="gen_sb3_seeds must be >= 1, got 0"):
         Plan(gen_sb3_seeds=0)
 
@@ -164,10 +180,10 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     # at 2 thetas x 2 trials; deep: dqn and
     # ppo on 1500 steps, ppo_vector on 20 x that;
     # sensitivity: the default reading's runs are experiments 1-3's, the other reading's 3 + 3 + RandomBounce are new;
-    # multi: teams of one are experiments 1-3's runs, teams of two new; generalize: 2 learners and 1 planner;
+    # multi: teams of one are experiments 1-3's runs, teams of two new; generalize: LCRS and BA* on heldout-v1;
     # adaptive: 2 designs x 2 trials; noise: 3 agents x 3 settings x 1 trial, of which lcrs and random_bounce
-    # without noise are experiment 1-3's.
-    assert [t["new_runs"] for t in timing] == [24, 3, 7, 2, 3, 4, 7] + [0] * 7
+    # without noise are experiment 1-3's; levels: LCRS on rects at 5 training-set sizes.
+    assert [t["new_runs"] for t in timing] == [24, 3, 7, 2, 2, 4, 7, 5] + [0] * 8
 
     text = build_report(out, tmp_path / "docs")
     for fig in (
@@ -177,7 +193,7 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
         "fig9_steps.png",
         "exp7_ratio.png",
         "exp8_flip.png",
-        "exp6_transfer.png",
+        "exp9_levels.png",
     ):
         assert (tmp_path / "docs" / "figures" / fig).stat().st_size > 1000
     assert "| lcrs |" in text and "| 4490 |" in text and "Spearman" in text
@@ -185,7 +201,12 @@ def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     assert "| default |" in text and "| front_field=footprint |" in text and "**front_field=footprint**" in text
     assert "| lcrs | 2 |" in text and "| random_bounce | 2 |" in text and "multi_speedup.png" in text
     assert "## Experiment 7: adaptive theta" in text and "| lcrs_theta_local |" in text and "Verdict: " in text
-    assert "## Experiment 6: generalization" in text and "| ppo_vector | floorplans |" in text
+    assert "## Experiment 6: generalization" in text and "| lcrs | floorplans |" in text
+    assert "| ba_star | rects | " in text and "## Experiment 9: how many training layouts" in text
+    assert "- **Experiment 9** (training-set size): **lcrs on rects** (where does" in text
+    # The package's agents' result files (limited by gen_limit: the leaderboard lists them as not entered).
+    board = (tmp_path / "docs" / "leaderboard.md").read_text()
+    assert "## Not entered" in board and "heldout-v1/lcrs-seed0.json`: limited" in board
     assert "## Experiment 8: noise" in text and "| lcrs_robust |" in text and "flip 0.20" in text
     assert "## Deep RL on more experience than LCRS had" in text and "| ppo_vector | 20 x |" in text
     assert (tmp_path / "docs" / "REPRODUCTION.md").read_text() == text

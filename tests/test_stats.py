@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from baselines.experiments import stats, verdicts
+from baselines.experiments import verdicts
 from baselines.experiments.verdicts import NOT, PARTLY, REPRODUCED
+from sweep_env import stats
 
 THETAS = [round(0.05 * k, 2) for k in range(21)]
 

@@ -2,6 +2,8 @@
 
     sweepfield reproduce [--quick] [--workers N] [--ray ADDR] --out DIR
     sweepfield report DIR [--docs docs]
+    sweepfield evaluate --policy my_module:make_policy --suite heldout-v1 --out results/mine.json
+    sweepfield leaderboard RESULTS_DIR --docs docs
     python -m baselines.compare --agents lcrs,ppo,... --trials 3 --episodes 200 --out DIR
 
 The report (REPRODUCTION.md and figures/) is built from DIR's result files
@@ -19,16 +21,17 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from baselines.experiments.compare import compare_specs, write_outputs
-from baselines.experiments.jobs import Executor, RunSpec, check_budget_factor, execute
+from baselines.experiments.jobs import Executor, check_budget_factor, execute
 from baselines.experiments.plan import FULL, QUICK, STAGES
 from baselines.experiments.registry import REGISTRY, entry
 from baselines.experiments.report import build_report
 from baselines.experiments.reproduce import reproduce
 from lcrs_agent.cli import check_env_args, one_line_errors, out_folder, parse_kv
 from lcrs_agent.config import LCRS_FIELDS, LCRSConfig
-from sweep_env.files import FolderLock, write_bytes, write_json, write_text
+from sweep_env.files import FolderLock, write_bytes, write_text
 
 COMPARE_DOC = """``python -m baselines.compare``: every agent under one protocol, a Table IV, learning curves, videos.
 
@@ -98,7 +101,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep = sub.add_parser("report", help="rebuild REPRODUCTION.md and figures from a reproduction's files")
     rep.add_argument("dir")
     rep.add_argument("--docs", default=None, help="write there instead of DIR (e.g. docs)")
+    _evaluate_parser(sub)
+    lb = sub.add_parser("leaderboard", help="build leaderboard.md and its figures from result files")
+    lb.add_argument("results", metavar="RESULTS_DIR", help="a folder of result files (any depth)")
+    lb.add_argument("--docs", default="docs", help="where leaderboard.md and figures/ go (default: docs)")
     args = p.parse_args(argv)
+    if args.command == "evaluate":
+        return _evaluate(args)
+    if args.command == "leaderboard":
+        from baselines.experiments.leaderboard import build
+
+        with one_line_errors():
+            docs = out_folder(args.docs, "--docs")
+            build(args.results, docs)
+        print(f"wrote {docs / 'leaderboard.md'} and {docs / 'figures'}/leaderboard_<suite>.png")
+        return 0
 
     with one_line_errors():
         if args.command == "reproduce":
@@ -124,6 +141,66 @@ def main(argv: Sequence[str] | None = None) -> int:
             dest = out_folder(args.docs, "--docs") if args.docs else run_dir
             build_report(run_dir, dest)
             print(f"wrote {dest / 'REPRODUCTION.md'} and {dest / 'figures'}/")
+    return 0
+
+
+def _evaluate_parser(sub: Any) -> None:
+    from sweep_env.benchmark import SUITES
+
+    e = sub.add_parser(
+        "evaluate",
+        help="score a policy on a benchmark suite and write its result file (docs/benchmark.md)",
+        description="Score a policy on a suite of sweep_env.benchmark: one call of evaluate(), the result written "
+        "atomically as JSON.",
+    )
+    e.add_argument(
+        "--policy",
+        required=True,
+        help="module:attr (a policy, or a function of no arguments that makes one), a registry agent's name "
+        "(trained first on the suite's train split) or a saved Stable-Baselines3 model (.zip)",
+    )
+    e.add_argument("--suite", default="heldout-v1", help=f"one of {', '.join(SUITES)} (default heldout-v1)")
+    e.add_argument("--out", required=True, help="the result file to write (.json)")
+    e.add_argument("--families", default=None, help="comma-separated: some of the suite's families only")
+    e.add_argument("--limit", type=int, default=None, help="the first k layouts of each family (a quick check)")
+    e.add_argument("--budget", type=int, default=None, help="env steps a registry agent trains (default: suite's)")
+    e.add_argument("--num-envs", type=int, default=1, help="episodes at a time for a policy with act_batch")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--no-progress", action="store_true")
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    """``sweepfield evaluate``: one evaluate() call; prints the per-family summary."""
+    from sweep_env.benchmark import evaluate
+
+    with one_line_errors():
+        out = Path(args.out)
+        if out.is_dir() or out.suffix != ".json":
+            raise ValueError(f"--out must be a .json file path, got {args.out!r}")
+        families = None
+        if args.families is not None:
+            families = [f.strip() for f in args.families.split(",") if f.strip()]
+            if not families:
+                raise ValueError("--families is empty; give comma-separated family names")
+        sys.path.insert(0, os.getcwd())  # module:attr from the current folder, as python -m would find it
+        result = evaluate(
+            args.policy,
+            args.suite,
+            families=families,
+            limit=args.limit,
+            budget=args.budget,
+            num_envs=args.num_envs,
+            seed=args.seed,
+            progress=not args.no_progress,
+        )
+        result.save(out)
+    print(f"{result.suite}, {result.agent['name']}: T80 / lower bound, IQM [95 % CI], per family")
+    for fam, agg in result.summary["families"].items():
+        print(
+            f"  {fam:11s} {agg['iqm']:6.2f} [{agg['ci'][0]:.2f}, {agg['ci'][1]:.2f}]  completed {agg['completed']:.0%}"
+            f"  ({agg['episodes']} episodes)"
+        )
+    print(f"wrote {out}" + (" (limited: not a leaderboard entry)" if result.limited else ""))
     return 0
 
 
@@ -171,16 +248,14 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
         "--protocol",
         choices=("paper", "generalize"),
         default="paper",
-        help="paper: trials x episodes on fixed fields (default); generalize: each agent trains on the train "
-        "split of rects for --budget env steps (--trials seeds), then runs one episode on --layouts layouts of "
-        "the train split and of the test split of every family (experiment 6)",
-    )
-    p.add_argument("--budget", type=int, default=1_000_000, help="generalize: env steps of training per learner")
-    p.add_argument(
+        help="paper: trials x episodes on fixed fields (default); generalize: each agent (--trials seeds for a "
+        "learner) on a benchmark suite through sweep_env.benchmark.evaluate (experiment 6): --suite, --budget, "
         "--layouts",
-        type=int,
-        default=100,
-        help="generalize: evaluation layouts per split and family (each episode cut at 20 000 steps)",
+    )
+    p.add_argument("--suite", default="heldout-v1", help="generalize: the benchmark suite (default heldout-v1)")
+    p.add_argument("--budget", type=int, default=None, help="generalize: env steps of training (default: suite's)")
+    p.add_argument(
+        "--layouts", type=int, default=None, help="generalize: the first k layouts of each track (default: all)"
     )
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel processes (default: cores)")
     p.add_argument("--no-media", action="store_true", help="skip the videos and final-field pictures")
@@ -255,18 +330,17 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
 
 
 def _compare_generalize(args: argparse.Namespace, agents: list[str], env_kwargs: dict, out: Path) -> int:
-    """``--protocol generalize``: experiment 6 for ``agents``; writes summary.md and records.json."""
-    from baselines.experiments.generalize import (
-        Generalization,
-        check_free_layouts,
-        generalize_table,
-        transfer_markdown,
-    )
+    """``--protocol generalize``: ``agents`` on a benchmark suite (experiment 6's runs); writes summary.md and
+    each agent's result files under results/."""
+    from baselines.experiments import leaderboard
+    from baselines.experiments.generalize import family_markdown, family_scores, gather
+    from baselines.experiments.plan import suite_specs
 
     ignored = [
         flag
         for flag, given in (
             ("--agent-arg", args.agent_arg),
+            ("--env-arg", env_kwargs),
             ("--sb3-steps", args.sb3_steps is not None),
             ("--sb3-budget-factor", args.sb3_budget_factor != 1.0),
             ("--coverage-goal", args.coverage_goal is not None),
@@ -274,33 +348,31 @@ def _compare_generalize(args: argparse.Namespace, agents: list[str], env_kwargs:
         if given
     ]
     if ignored:
-        raise SystemExit(f"error: --protocol generalize takes no {', '.join(ignored)} (its budget is --budget)")
+        raise SystemExit(
+            f"error: --protocol generalize takes no {', '.join(ignored)} (the suite sets the envs; the budget is "
+            "--budget)"
+        )
     with one_line_errors(), FolderLock(out):
-        for a in agents:
-            entry(a)
-        gen = Generalization(args.budget, args.layouts).to_dict()
-        check_free_layouts(env_kwargs)
-        specs = [
-            RunSpec(a, t, 0, dict(env_kwargs), generalize=gen)
+        runs = [
+            (args.suite, a, seed, spec)
             for a in agents
-            for t in range(args.trials if REGISTRY[a].learns else 1)
+            for seed in range(args.trials if entry(a).learns else 1)
+            for spec in suite_specs(a, seed, args.suite, args.budget, args.layouts)
         ]
-        results = execute(specs, out / "runs", Executor(args.workers), progress=not args.no_progress)
-        records = [results[s.key] for s in specs]
+        results = execute([r[3] for r in runs], out / "runs", Executor(args.workers), progress=not args.no_progress)
+        by_suite = gather(runs, results.get, (args.suite,))
+        paths = leaderboard.export(by_suite, out / "results")
         text = "\n".join(
             [
-                f"Generalization protocol: train on the train split of rects for {args.budget:,} env steps "
-                f"({args.trials} seeds per learner), one episode on each of {args.layouts} layouts per split and "
-                "family.",
+                f"{args.suite} through sweep_env.benchmark.evaluate, {args.trials} seeds per learner.",
                 "",
                 f"Command: `python -m baselines.compare {shlex.join(sys.argv[1:])}`",
                 "",
-                *transfer_markdown(generalize_table(records)),
+                *family_markdown(family_scores(by_suite.get(args.suite, {}))),
                 "",
             ]
         )
         write_text(out / "summary.md", text)
-        write_json(out / "records.json", [r.to_dict() for r in records])
     print(text)
-    print(f"wrote {out}/summary.md, records.json")
+    print(f"wrote {out}/summary.md and {len(paths)} result files under {out}/results/")
     return 0

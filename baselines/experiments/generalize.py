@@ -1,205 +1,295 @@
-"""Experiment 6: does what an agent learned on the train split of ``rects`` work on layouts it never saw?
+"""Experiments 6 and 9 as runs of the benchmark's suites (:mod:`sweep_env.benchmark`): one evaluation loop for
+the reproduction, the leaderboard and anyone's agent.
 
-One run is one agent with one seed. A learner trains on the train split of ``rects`` (each episode a new
-layout, drawn by the env) for a fixed budget of env steps, the same for every learner; a fixed policy or a
-planner does not train. The frozen agent then runs one episode on each evaluation layout:
+* Experiment 6, the cross-family block: ``heldout-v1`` (train on the train split of rects, one episode on each of
+  the 100 test layouts of every family); the in-family block: ``indist-v1`` (train on each family's train split,
+  test on the same family's test layouts).
+* Experiment 9, training-set size: ``levels-v1`` (train on the first N layouts of a family's train split, one
+  episode on 20 test layouts and on up to 20 of the N training layouts).
 
-* ``train``: ``layouts`` layouts of the train split of ``rects`` (seeds 0, 1, ...): the training
-  distribution (with 2**31 layouts to draw from, a learner has seen few of them, if any);
-* ``test``: the first ``layouts`` of :data:`sweep_env.TEST_LAYOUT_SEEDS`, in each family.
-
-Each evaluation episode's record carries its split, family and layout seed. The analysis is
-:func:`generalize_table`.
+A run (``RunSpec.suite``, a :class:`SuiteRun`) is one agent with one seed on the tracks of a suite that share a
+training set, so a run trains once. Its record's ``eval_episodes`` are :func:`~sweep_env.benchmark.evaluate`'s
+rows; :func:`suite_result` joins the runs of one agent and seed into the suite's
+:class:`~sweep_env.benchmark.Result`.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
-import sweep_env
-from baselines.experiments.protocol import CURVE_EVERY, TrialRecord, _episodes, agent_env, deep_learner
-from baselines.experiments.registry import entry
-from lcrs_agent.runner import episode_seed, run_episode
-from sweep_env.config import LAYOUT_FAMILIES, check_int
-from sweep_env.families import REVISIONS
-
-EVAL_SEED_OFFSET = 2_000_000
+from baselines.experiments.protocol import TrialRecord
+from sweep_env import stats
+from sweep_env.benchmark import Result, Suite, get_suite, machine, summarize
+from sweep_env.config import check_int
 
 
 @dataclass(frozen=True)
-class Generalization:
-    """The settings of Experiment 6 runs (kept in a RunSpec as a dict)."""
+class SuiteRun:
+    """The settings of one benchmark run (kept in a RunSpec as a dict): which tracks of which suite."""
 
-    budget: int = 1_000_000
-    """Env steps every learner trains for."""
-    layouts: int = 100
-    """Evaluation layouts per split and family."""
-    families: tuple[str, ...] = LAYOUT_FAMILIES
-    max_steps: int = 20_000
-    """An evaluation episode is cut here (it then counts as not completed, with these steps)."""
+    suite: str
+    tracks: tuple[str, ...]
+    """Tracks that share one training set (:attr:`~sweep_env.benchmark.Track.train_key`)."""
+    budget: int | None = None
+    """Env steps a learner trains for; None: the suite's budget."""
+    limit: int | None = None
+    """The first ``limit`` layouts of each track (a quick look; such a result is not a leaderboard entry)."""
+    num_envs: int = 16
+    """Episodes at a time for a batched policy (``act_batch``); others run one at a time."""
 
     def __post_init__(self) -> None:
-        check_int("budget", self.budget, 1)
-        check_int("layouts", self.layouts, 1, len(sweep_env.TEST_LAYOUT_SEEDS))
-        check_int("max_steps", self.max_steps, 1)
-        for f in self.families:
-            if f not in LAYOUT_FAMILIES:
-                raise ValueError(f"families: {f!r} is not a layout family; choose from {', '.join(LAYOUT_FAMILIES)}")
+        s = get_suite(self.suite)
+        chosen = s.select(tracks=list(self.tracks), limit=self.limit)  # names checked here
+        if len({t.train_key for t in chosen}) != 1:
+            raise ValueError(f"tracks {list(self.tracks)} of {self.suite} train on different sets: one run each")
+        if self.budget is not None:
+            check_int("budget", self.budget, 1)
+        check_int("num_envs", self.num_envs, 1, 4096)
 
     def to_dict(self) -> dict[str, Any]:
-        out = {
-            "budget": self.budget,
-            "layouts": self.layouts,
-            "families": list(self.families),
-            "max_steps": self.max_steps,
-        }
-        revised = {f: REVISIONS[f] for f in self.families if REVISIONS[f] > 1}
-        if revised:  # in the run's key: a family whose layouts changed is evaluated anew (no field of its own)
-            out["layout_revisions"] = revised
-        return out
+        d = asdict(self)
+        d["tracks"] = list(self.tracks)
+        return d
 
     @classmethod
-    def from_dict(cls, settings: dict[str, Any]) -> Generalization:
-        """The settings a RunSpec keeps (:meth:`to_dict`); a ValueError if they were made for other layouts."""
-        settings = dict(settings)
-        revised = settings.pop("layout_revisions", {})
-        gen = cls(**{**settings, "families": tuple(settings.get("families", LAYOUT_FAMILIES))})
-        if revised != gen.to_dict().get("layout_revisions", {}):
-            raise ValueError(
-                f"layout_revisions {revised} are not this version's {gen.to_dict().get('layout_revisions', {})}: "
-                "the run was planned for other layouts"
-            )
-        return gen
-
-    def cases(self) -> list[tuple[str, str, int]]:
-        """(split, family, layout seed) of every evaluation episode."""
-        train = [("train", "rects", s) for s in range(self.layouts)]
-        test = [("test", f, s) for f in self.families for s in sweep_env.TEST_LAYOUT_SEEDS[: self.layouts]]
-        return train + test
+    def from_dict(cls, d: dict[str, Any]) -> SuiteRun:
+        return cls(**{**d, "tracks": tuple(d["tracks"])})
 
 
-def check_free_layouts(env_kwargs: dict[str, Any]) -> None:
-    """The protocol chooses the layouts: keywords that pin one are a ValueError."""
-    if "layout_seed" in env_kwargs or "layout_family" in env_kwargs or env_kwargs.get("layout") is not None:
-        raise ValueError(
-            "the generalization protocol chooses the layouts: pass no layout_seed, layout_family or layout"
-        )
+def suite_runs(
+    suite: str | Suite,
+    *,
+    families: Sequence[str] | None = None,
+    tracks: Sequence[str] | None = None,
+    budget: int | None = None,
+    limit: int | None = None,
+) -> list[SuiteRun]:
+    """The runs that cover a suite's tracks (those of ``families`` or named in ``tracks``): one per training set."""
+    s = get_suite(suite)
+    groups: dict[tuple, list[str]] = {}
+    for t in s.select(families, None, tracks):
+        groups.setdefault(t.train_key, []).append(t.name)
+    return [SuiteRun(s.id, tuple(names), budget, limit) for names in groups.values()]
 
 
-def run_generalize(agent: str, seed: int, env_kwargs: dict[str, Any], settings: dict[str, Any]) -> TrialRecord:
-    """One run of Experiment 6: train ``agent`` (seed ``seed``) on the train split of rects, then evaluate."""
-    gen = Generalization.from_dict(settings)
-    spec = entry(agent)
-    check_free_layouts(env_kwargs)
-    kwargs = {**env_kwargs, **spec.env, "layout_split": "train"}
+def run_suite(agent: str, seed: int, settings: dict[str, Any]) -> TrialRecord:
+    """One benchmark run: ``agent`` (a registry name) with ``seed`` through :func:`sweep_env.benchmark.evaluate`."""
+    from sweep_env.benchmark import evaluate
+
+    run = SuiteRun.from_dict(settings)
     t0 = time.perf_counter()
-    results: list[Any] = []
-    budget = 0
-    if spec.kind == "lcrs":
-        from lcrs_agent import make_variant, train
-
-        env, policy = make_variant(spec.target, seed=seed, **kwargs)
-        spent = [0]
-
-        def until_budget(rec: Any, _agent: Any) -> bool:
-            spent[0] += rec.steps
-            return spent[0] < gen.budget
-
-        results = train(env, policy, 10**9, seed=seed, callback=until_budget)
-        policy.learning = False
-        budget = spent[0]
-    elif spec.learns_on_budget:
-        policy, kwargs = deep_learner(spec, kwargs, seed, {})
-        results = policy.learn(gen.budget)
-        budget = policy.num_timesteps
-    elif spec.kind == "planner":
-        from sweep_env.config import config_from, config_keywords
-
-        policy = spec.target.for_config(config_from(config_keywords(kwargs)), seed=seed)
-    else:
-        policy = spec.target(seed)
-    eval_seed = seed + EVAL_SEED_OFFSET
-    if hasattr(policy, "seed_actions"):  # the learners: frozen actions from their own, reseeded RNG
-        policy.seed_actions(eval_seed)
-    evals = []
-    base = {k: v for k, v in kwargs.items() if k != "layout_split"}
-    base["max_episode_steps"] = gen.max_steps
-    for i, (split, family, layout_seed) in enumerate(gen.cases()):
-        env = agent_env(spec, {**base, "layout_seed": layout_seed, "layout_family": family})
-        res = run_episode(env, policy, seed=episode_seed(eval_seed, i), curve_every=CURVE_EVERY)
-        env.close()
-        rec = _episodes([res], 1)[0]
-        rec.update(split=split, family=family, layout_seed=layout_seed, lower_bound_steps=res.lower_bound_steps)
-        evals.append(rec)
+    result = evaluate(
+        agent,
+        run.suite,
+        tracks=list(run.tracks),
+        limit=run.limit,
+        budget=run.budget,
+        num_envs=run.num_envs,
+        seed=seed,
+        progress=False,
+    )
     return TrialRecord(
         agent=agent,
         trial=seed,
         layout_seed=None,
         seed=seed,
-        episodes=_episodes(results, len(results)),
-        eval_episodes=evals,
-        budget_steps=budget,
+        episodes=[],
+        eval_episodes=result.episodes,
+        budget_steps=result.budget or 0,
         seconds=time.perf_counter() - t0,
     )
 
 
+def suite_result(
+    suite: str | Suite,
+    agent: str,
+    description: str,
+    seed: int,
+    records: Sequence[TrialRecord],
+    learns: bool,
+    num_envs: int = 16,
+) -> Result:
+    """The suite's result of one agent and seed, joined from the runs that cover it.
+
+    A fixed policy's or planner's rows may come from another suite whose evaluation episodes are the same cases
+    (family, split, layout seed, episode): it does not train, so its episodes there are its episodes here
+    (indist-v1's from heldout-v1's runs). A learner's rows must come from this suite's own runs.
+    """
+    s = get_suite(suite)
+    found = {(*_case(row), row["track"]): row for r in records for row in r.eval_episodes}
+    by_case = {_case(row): row for r in records for row in r.eval_episodes}
+    rows, missing = [], 0
+    for t in s.tracks:
+        for ls in t.seeds:
+            for ep in range(t.episodes):
+                row = found.get((t.family, t.split, ls, ep, t.name))
+                if row is None and not learns:
+                    row = by_case.get((t.family, t.split, ls, ep))
+                if row is None:
+                    missing += 1
+                    continue
+                rows.append({**row, "track": t.name})
+    budgets = [r.budget_steps for r in records if r.budget_steps]
+    return Result(
+        suite=s.id,
+        agent={"name": agent, "description": description},
+        budget=(max(budgets) if budgets else None) if learns else 0,
+        seed=seed,
+        episodes=rows,
+        summary={"tracks": summarize(rows, "track"), "families": summarize(rows, "family")} if rows else {},
+        limited=missing > 0,
+        num_envs=num_envs,
+        package_version=_version(),
+        machine=machine(),
+    )
+
+
+def _version() -> str:
+    import sweep_env
+
+    return sweep_env.__version__
+
+
+# ---------------------------------------------------------------------------------------------- analysis
 @dataclass
-class Transfer:
-    """One agent in one family of the test split, against the training distribution (means over seeds)."""
+class FamilyScore:
+    """One agent in one family of one suite: T80 / lower bound and T80 / BA*'s T80 on the same layouts."""
 
     agent: str
+    suite: str
     family: str
-    t80_train: float
-    t80_test: float
+    lb: stats.Aggregate
+    """T80 / the layout's zero-overlap lower bound (a cut episode at its cut), over episodes x seeds."""
+    vs_ba_star: stats.Aggregate | None
+    """T80 / BA*'s T80 on the same layout (None for BA* itself or without its runs)."""
     completed: float
-    """Share of the test episodes that reached the goal."""
-    t80_lower: float
-    """Mean over test episodes of T80 / the layout's zero-overlap lower bound."""
     seeds: int
 
-    @property
-    def ratio(self) -> float:
-        return self.t80_test / self.t80_train
 
+def family_scores(results: dict[str, list[Result]], reference: str = "ba_star") -> list[FamilyScore]:
+    """Per agent (``results``: its results, one per seed) and family: the aggregates of :class:`FamilyScore`.
 
-def generalize_table(records: list[TrialRecord]) -> list[Transfer]:
-    """Per agent and family: T80 (cut episodes at their cut) on the train split and on the test split."""
+    The aggregates pool every episode of every seed, and the bootstrap resamples those episodes (layouts and
+    seeds), as :func:`sweep_env.benchmark.summarize` does."""
+    ref = {_case(e): e["steps"] for res in results.get(reference, []) for e in res.episodes}
     out = []
-    by_agent: dict[str, list[TrialRecord]] = {}
-    for r in records:
-        by_agent.setdefault(r.agent, []).append(r)
-    for agent, recs in by_agent.items():
-        train = [e["steps"] for r in recs for e in r.eval_episodes if e["split"] == "train"]
-        families = dict.fromkeys(e["family"] for r in recs for e in r.eval_episodes if e["split"] == "test")
-        for fam in families:
-            test = [e for r in recs for e in r.eval_episodes if e["split"] == "test" and e["family"] == fam]
+    for agent, res in results.items():
+        if not res:
+            continue
+        for family in dict.fromkeys(e["family"] for e in res[0].episodes):
+            rows = [e for r in res for e in r.episodes if e["family"] == family]
+            vs = None
+            if agent != reference and rows and all(_case(e) in ref for e in rows):
+                vs = stats.aggregate([e["steps"] / ref[_case(e)] for e in rows])
             out.append(
-                Transfer(
+                FamilyScore(
                     agent,
-                    fam,
-                    float(np.mean(train)),
-                    float(np.mean([e["steps"] for e in test])),
-                    float(np.mean([e["terminated"] for e in test])),
-                    float(np.mean([e["steps"] / e["lower_bound_steps"] for e in test if e["lower_bound_steps"]])),
-                    len(recs),
+                    res[0].suite,
+                    family,
+                    stats.aggregate([e["t80_lb"] for e in rows]),
+                    vs,
+                    float(np.mean([e["completed"] for e in rows])),
+                    len(res),
                 )
             )
     return out
 
 
-def transfer_markdown(rows: list[Transfer]) -> list[str]:
-    """The Experiment 6 table, as the report and ``baselines.compare --protocol generalize`` print it."""
-    return [
-        "| agent | family | T80, train split | T80, test split | test / train | completed (test) | T80 / lower bound "
-        "| seeds |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
-        *[
-            f"| {r.agent} | {r.family} | {r.t80_train:.0f} | {r.t80_test:.0f} | {r.ratio:.2f} | {r.completed:.0%} "
-            f"| {r.t80_lower:.2f} | {r.seeds} |"
-            for r in rows
-        ],
+def family_markdown(rows: Sequence[FamilyScore]) -> list[str]:
+    """Experiment 6's table of one suite (the report's, and ``python -m baselines.compare --protocol
+    generalize``'s summary)."""
+    md = [
+        "| agent | family | T80 / lower bound, IQM [95 % CI] | T80 / BA*'s T80, IQM [95 % CI] | completed | seeds |",
+        "| --- | --- | ---: | ---: | ---: | ---: |",
     ]
+    for r in sorted(rows, key=lambda r: (r.family, r.lb.iqm)):
+        vs = f"{r.vs_ba_star.iqm:.2f} {r.vs_ba_star.ci(2)}" if r.vs_ba_star else "-"
+        md.append(f"| {r.agent} | {r.family} | {r.lb.iqm:.2f} {r.lb.ci(2)} | {vs} | {r.completed:.0%} | {r.seeds} |")
+    return md
+
+
+def _case(row: dict[str, Any]) -> tuple:
+    """An episode's case: the same in every suite that runs it (a planner's heldout-v1 and indist-v1 episodes)."""
+    return row["family"], row["split"], row["layout_seed"], row["episode"]
+
+
+@dataclass
+class LevelPoint:
+    """Experiment 9: one agent, family and training-set size N."""
+
+    agent: str
+    family: str
+    n: int | None
+    """Training layouts; None: the whole train split."""
+    train: stats.Aggregate
+    """T80 / lower bound on (up to 20 of) the N training layouts."""
+    test: stats.Aggregate
+    """T80 / lower bound on 20 test layouts."""
+    gap: tuple[float, float, float]
+    """IQM(test) / IQM(train) with its 95 % CI."""
+    seeds: int
+
+    @property
+    def closed(self) -> bool:
+        """The gap is closed when the CI of test / train holds 1 or lies below it (verdicts.RULES["gap"])."""
+        return self.gap[1] <= 1.0
+
+
+def level_points(results: dict[str, list[Result]]) -> list[LevelPoint]:
+    """Experiment 9's points from levels-v1 results (per agent, one per seed)."""
+    from sweep_env.benchmark import LEVELS
+
+    out = []
+    for agent, res in results.items():
+        for family in dict.fromkeys(e["family"] for r in res for e in r.episodes):
+            for n in LEVELS:
+                size = "all" if n is None else str(n)
+                mats = []
+                for split in ("train", "test"):
+                    name = f"{family}/N={size}/{split}"
+                    rows = [[e["t80_lb"] for e in r.episodes if e["track"] == name] for r in res]
+                    if not all(rows):
+                        break
+                    width = min(len(x) for x in rows)
+                    mats.append(np.array([x[:width] for x in rows]))
+                if len(mats) < 2:
+                    continue
+                train, test = mats
+                gap = stats.ratio_of_iqms(test.ravel(), train.ravel())
+                out.append(LevelPoint(agent, family, n, stats.aggregate(train), stats.aggregate(test), gap, len(res)))
+    return out
+
+
+def gather(
+    runs: Sequence[tuple[str, str, int, Any]],
+    load: Any,
+    suites: Sequence[str],
+    on_missing: Any = None,
+) -> dict[str, dict[str, list[Result]]]:
+    """``suite -> agent -> [Result per seed]`` from benchmark runs ``(suite, agent, seed, RunSpec)`` whose records
+    ``load(key)`` gives (None while a run has not finished; ``on_missing(keys)`` hears of those). A fixed policy's
+    results in every suite of ``suites`` come from its runs of any of them (:func:`suite_result`)."""
+    from baselines.experiments.registry import entry
+
+    by: dict[tuple[str, int], list[tuple[str, Any]]] = {}
+    for suite, agent, seed, spec in runs:
+        by.setdefault((agent, seed), []).append((suite, spec))
+    out: dict[str, dict[str, list[Result]]] = {}
+    for (agent, seed), specs in by.items():
+        e = entry(agent)
+        targets = dict.fromkeys(s for s, _ in specs) if e.learns else suites
+        for suite in targets:
+            mine = [spec for s, spec in specs if s == suite or not e.learns]
+            recs = [load(spec.key) for spec in mine]
+            if any(r is None for r in recs):
+                if on_missing is not None:
+                    on_missing([spec.key for spec, r in zip(mine, recs, strict=True) if r is None])
+                continue
+            res = suite_result(suite, agent, e.description, seed, recs, e.learns)
+            out.setdefault(suite, {}).setdefault(agent, []).append(res)
+    return out

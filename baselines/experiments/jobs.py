@@ -73,16 +73,20 @@ class RunSpec:
     media: str | None = None
     """Write ``<media>.mp4`` and ``final_field_<media>.png`` of one frozen episode."""
     video: bool = True
-    generalize: dict[str, Any] | None = None
-    """Experiment 6's settings (:class:`~baselines.experiments.generalize.Generalization`): train on the train
-    split, evaluate on held-out layouts; ``trial`` is then the seed."""
+    suite: dict[str, Any] | None = None
+    """A benchmark run's settings (:class:`~baselines.experiments.generalize.SuiteRun`: experiments 6 and 9):
+    tracks of a suite through ``sweep_env.benchmark.evaluate``; ``trial`` is then the seed."""
 
     def canonical(self) -> dict[str, Any]:
         fields = asdict(self)
         if fields["budget_factor"] == 1.0:  # the keys of runs from before the field existed stay valid
             del fields["budget_factor"]
-        if fields["generalize"] is None:  # nor do those from before Experiment 6
-            del fields["generalize"]
+        if fields["suite"] is None:  # nor do those from before the benchmark
+            del fields["suite"]
+        else:  # the benchmark's own version of its results
+            from sweep_env.benchmark import SCHEMA
+
+            fields["benchmark_schema"] = SCHEMA
         agent = entry(self.agent)
         if agent.env:  # the env keywords an agent brings decide its results too (the adaptive-theta LCRS)
             fields["agent_env"] = agent.env
@@ -99,10 +103,12 @@ class RunSpec:
 
 def _job(spec: RunSpec, budget: int | None) -> tuple[dict[str, Any], dict[str, bytes]]:
     """Run one spec in this process; return its record and media files as bytes."""
-    if spec.generalize is not None:
-        from baselines.experiments.generalize import run_generalize
+    if spec.suite is not None:
+        from baselines.experiments.generalize import run_suite
 
-        return run_generalize(spec.agent, spec.trial, spec.env_kwargs, spec.generalize).to_dict(), {}
+        if spec.env_kwargs or spec.agent_kwargs or spec.episodes or spec.media:
+            raise ValueError("a benchmark run (suite) takes its envs and episodes from the suite alone")
+        return run_suite(spec.agent, spec.trial, spec.suite).to_dict(), {}
     with tempfile.TemporaryDirectory() as tmp:
         media = (Path(tmp), spec.media) if spec.media else None
         rec = run_trial(

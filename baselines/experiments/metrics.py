@@ -1,6 +1,6 @@
 """The field's coverage metrics over runs (docs/metrics.md), and the per-agent summaries built from them.
 
-Per-episode values are recorded by the episode runner (:class:`lcrs_agent.runner.EpisodeResult`): steps
+Per-episode values are recorded by the episode runner (:class:`sweep_env.runner.EpisodeResult`): steps
 (T80, or the steps at the time limit), path length, rotations, blocked moves, overlap, the first step at
 each 5 % of coverage (so T90 and T99 where an episode ran that far), a coverage curve. Here they are averaged
 the same way everywhere: over each run's last ``last`` episodes, then over runs (trials).

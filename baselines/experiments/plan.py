@@ -142,23 +142,38 @@ class Plan:
     noise_motion: tuple[float, ...] = (1.0, 2.0)
     """``motion_noise`` levels (a number s: step-length std s px and heading std s degrees)."""
     noise_sensor: tuple[float, ...] = (5.0,)
-    gen_learners: tuple[str, ...] = ("lcrs", "sarsa_s", "ppo", "dqn", "ppo_vector")
-    """Experiment 6: these learners train on the train split of rects for ``gen_budget`` env steps, with
-    ``gen_seeds`` seeds (SB3's, ``gen_sb3_seeds``); ``gen_fixed`` (fixed policies, planners) run with one seed.
-    Each then runs one episode on ``gen_layouts`` layouts of the train split and of the test split of every
-    family."""
+    gen_learners: tuple[str, ...] = ("lcrs", "sarsa_s", "ppo_vector", "ppo")
+    """Experiment 6 and the leaderboard: these learners, ``gen_seeds`` seeds each (SB3's: ``gen_sb3_seeds``), on
+    every suite of ``gen_suites`` (SB3's: ``gen_sb3_suites``), at ``gen_budget`` env steps (None: the suite's,
+    1M); ``gen_fixed`` with ``gen_seeds`` seeds, a planner with one (its only random choice is a rare fallback
+    bounce)."""
     gen_fixed: tuple[str, ...] = ("random_bounce", "ba_star", "spiral_stc")
     gen_seeds: int = 3
-    gen_sb3_seeds: int = 1
-    """SB3's PPO and DQN take 1672 s and 1047 s a run on 2 cores (most of it training and stepping one env at a
-    time); three seeds of each would take the stage past its hour."""
-    gen_budget: int = 1_000_000
-    gen_layouts: int = 20
-    """Evaluation layouts per split and family (of the 100 test seeds): 20 keep the stage within its hour."""
-    gen_max_steps: int = 20_000
+    gen_sb3_seeds: int = 3
+    gen_suites: tuple[str, ...] = ("heldout-v1", "indist-v1")
+    gen_sb3_suites: tuple[str, ...] = ("heldout-v1",)
+    """SB3's PPO trains about 900 steps/s on one core: indist-v1's five training sets at 1M steps each would take
+    it past 7 h for three seeds."""
+    gen_budget: int | None = None
+    gen_limit: int | None = None
+    """The first ``gen_limit`` layouts of each track (a quick look), None: every layout."""
+    levels_agents: tuple[str, ...] = ("lcrs", "ppo_vector")
+    """Experiment 9 (levels-v1): these learners, ``levels_seeds`` seeds, on ``levels_families``, at
+    ``levels_budget`` env steps (None: the suite's, 500k)."""
+    levels_families: tuple[str, ...] = ("rects", "rooms")
+    levels_seeds: int = 3
+    levels_budget: int | None = None
 
     def __post_init__(self) -> None:
-        for name in ("variant_agents", "multi_agents", "adaptive_agents", "noise_agents", "gen_learners", "gen_fixed"):
+        for name in (
+            "variant_agents",
+            "multi_agents",
+            "adaptive_agents",
+            "noise_agents",
+            "gen_learners",
+            "gen_fixed",
+            "levels_agents",
+        ):
             for a in getattr(self, name):
                 try:
                     entry(a)
@@ -169,13 +184,27 @@ class Plan:
                 raise ValueError(f"deep_long_agents: {a!r} is not a deep learner (a 'sb3' or 'vector' agent)")
         for f in self.deep_long_factors:
             check_budget_factor("deep_long_factors", f)
-        for name in ("gen_seeds", "gen_sb3_seeds", "gen_layouts"):
+        for name in ("gen_seeds", "gen_sb3_seeds", "levels_seeds"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        from sweep_env.benchmark import get_suite
+
+        for name in ("gen_suites", "gen_sb3_suites"):
+            for suite in getattr(self, name):
+                try:
+                    get_suite(suite)
+                except ValueError as err:
+                    raise ValueError(f"{name}: {err}") from None
+        get_suite("levels-v1").select(families=list(self.levels_families))
 
     def gen_seeds_of(self, agent: str) -> int:
-        """Experiment 6's seeds of learner ``agent``: ``gen_sb3_seeds`` for SB3's, else ``gen_seeds``."""
-        return self.gen_sb3_seeds if entry(agent).kind == "sb3" else self.gen_seeds
+        """Experiment 6's seeds of ``agent``: ``gen_sb3_seeds`` for SB3's, one for a planner, else ``gen_seeds``."""
+        kind = entry(agent).kind
+        return self.gen_sb3_seeds if kind == "sb3" else 1 if kind == "planner" else self.gen_seeds
+
+    def gen_suites_of(self, agent: str) -> tuple[str, ...]:
+        """Experiment 6's suites of ``agent``: ``gen_sb3_suites`` for SB3's, else ``gen_suites``."""
+        return self.gen_sb3_suites if entry(agent).kind == "sb3" else self.gen_suites
 
     @property
     def window(self) -> tuple[int, int]:
@@ -192,8 +221,9 @@ class Plan:
         remedy = "it belongs to no reproduction of this package: use another folder"
         data = read_json(path, "reproduction plan", remedy)
         defaults = cls()
-        if not isinstance(data, dict) or not set(data) <= {f.name for f in fields(cls)}:
+        if not isinstance(data, dict) or not set(data) <= {f.name for f in fields(cls)} | OBSOLETE:
             raise ValueError(f"{path} is not a reproduction plan: {remedy}")
+        data = {k: v for k, v in data.items() if k not in OBSOLETE}
         for k, v in data.items():
             want = type(getattr(defaults, k))
             ok = (
@@ -206,8 +236,6 @@ class Plan:
         # Fields added since the folder was started take the defaults of the plan it was started with, or the
         # value that its runs had: before gen_sb3_seeds, SB3's learners had gen_seeds.
         base = {"quick": QUICK}.get(data.get("name"), defaults).to_dict()
-        if "gen_sb3_seeds" not in data:
-            data = {**data, "gen_sb3_seeds": data.get("gen_seeds", base["gen_seeds"])}
         try:
             return cls.from_dict({**base, **data})
         except ValueError as err:  # e.g. an agent this version no longer has
@@ -232,6 +260,10 @@ class Plan:
                 "noise_sensor",
                 "gen_learners",
                 "gen_fixed",
+                "gen_suites",
+                "gen_sb3_suites",
+                "levels_agents",
+                "levels_families",
                 "deep_long_agents",
                 "deep_long_factors",
             )
@@ -240,6 +272,9 @@ class Plan:
         return cls(**{**d, **tuples})
 
 
+OBSOLETE = frozenset({"gen_layouts", "gen_max_steps"})
+"""Plan fields of earlier versions (experiment 6 before the benchmark's suites): a plan.json with them loads
+without them."""
 FULL = Plan()
 QUICK = Plan(
     name="quick",
@@ -265,9 +300,13 @@ QUICK = Plan(
     gen_learners=("lcrs", "ppo_vector"),
     gen_fixed=("ba_star",),
     gen_seeds=1,
+    gen_suites=("heldout-v1",),
     gen_budget=20_000,
-    gen_layouts=2,
-    gen_max_steps=10_000,
+    gen_limit=2,
+    levels_agents=("lcrs",),
+    levels_families=("rects",),
+    levels_seeds=1,
+    levels_budget=20_000,
 )
 """A first look in under 3 minutes on 2 cores: 2 trials, 60 episodes cut at 10 000 steps (the full plan's
 30 000 only ever cut the Heuristic, which never finishes), theta in {0, 50, 100 %}, one reading of each other
@@ -325,7 +364,7 @@ def sensitivity_runs(plan: Plan) -> list[tuple[Reading, str, float, RunSpec]]:
     return out
 
 
-STAGES = ("paper", "deep", "sensitivity", "multi", "generalize", "adaptive", "noise")
+STAGES = ("paper", "deep", "sensitivity", "multi", "generalize", "adaptive", "noise", "levels")
 
 
 def noise_settings(plan: Plan) -> dict[str, dict[str, Any]]:
@@ -360,25 +399,48 @@ def team_spec(plan: Plan, agent: str, robots: int, trial: int) -> RunSpec:
     return RunSpec(agent, trial, plan.episodes, {**plan.env_kwargs, "theta": 1.0}, robots=robots)
 
 
-def generalize_spec(plan: Plan, agent: str, seed: int) -> RunSpec:
-    """One run of experiment 6: ``agent`` with seed ``seed`` (the protocol chooses the layouts)."""
-    from baselines.experiments.generalize import Generalization
+def suite_specs(
+    agent: str, seed: int, suite: str, budget: int | None, limit: int | None, **select: Any
+) -> list[RunSpec]:
+    """The benchmark runs of ``agent`` with ``seed`` on ``suite`` (``select``: families or tracks), one per
+    training set."""
+    from baselines.experiments.generalize import suite_runs
 
-    gen = Generalization(plan.gen_budget, plan.gen_layouts, max_steps=plan.gen_max_steps)
-    return RunSpec(agent, seed, 0, {**plan.env_kwargs, "theta": 1.0}, generalize=gen.to_dict())
+    return [
+        RunSpec(agent, seed, 0, suite=run.to_dict()) for run in suite_runs(suite, budget=budget, limit=limit, **select)
+    ]
 
 
-def generalize_runs(plan: Plan) -> list[RunSpec]:
-    """Experiment 6's runs: every learner with each of its seeds, every fixed policy and planner with seed 0."""
-    return [generalize_spec(plan, a, s) for a in plan.gen_learners for s in range(plan.gen_seeds_of(a))] + [
-        generalize_spec(plan, a, 0) for a in plan.gen_fixed
+def generalize_runs(plan: Plan) -> list[tuple[str, str, int, RunSpec]]:
+    """Experiment 6's runs as (suite, agent, seed, run): every agent of ``gen_learners`` and ``gen_fixed`` with
+    each of its seeds on each of its suites. A fixed policy's indist-v1 episodes are its heldout-v1 episodes
+    (the same cases, and it does not train): it runs on the first of ``gen_suites`` only."""
+    out = []
+    for a in (*plan.gen_learners, *plan.gen_fixed):
+        suites = plan.gen_suites_of(a) if entry(a).learns else plan.gen_suites[:1]
+        for suite in suites:
+            for seed in range(plan.gen_seeds_of(a)):
+                out += [(suite, a, seed, r) for r in suite_specs(a, seed, suite, plan.gen_budget, plan.gen_limit)]
+    return out
+
+
+def levels_runs(plan: Plan) -> list[tuple[str, int, RunSpec]]:
+    """Experiment 9's runs as (agent, seed, run): each of ``levels_agents`` with each seed on levels-v1's tracks
+    of ``levels_families``, one run per training-set size."""
+    return [
+        (a, seed, r)
+        for a in plan.levels_agents
+        for seed in range(plan.levels_seeds)
+        for r in suite_specs(
+            a, seed, "levels-v1", plan.levels_budget, plan.gen_limit, families=list(plan.levels_families)
+        )
     ]
 
 
 def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
     """(setting label, run) per stage: 'paper' (experiments 1-3 without SB3), 'deep' (DQN, PPO),
-    'sensitivity' (experiment 4), 'multi' (experiment 5, several robots), 'generalize' (experiment 6),
-    'adaptive' (experiment 7) and 'noise' (experiment 8)."""
+    'sensitivity' (experiment 4), 'multi' (experiment 5, several robots), 'generalize' (experiment 6: the
+    leaderboard's runs), 'adaptive' (experiment 7), 'noise' (experiment 8) and 'levels' (experiment 9)."""
     paper: list[tuple[str, RunSpec]] = []
     for theta in plan.thetas:
         paper += [(f"exp1 theta={theta:.2f}", lcrs_spec(plan, theta, t)) for t in range(plan.trials)]
@@ -421,7 +483,8 @@ def plan_runs(plan: Plan) -> dict[str, list[tuple[str, RunSpec]]]:
         "deep": deep,
         "sensitivity": sens,
         "multi": multi,
-        "generalize": [(f"exp6 {s.agent}", s) for s in generalize_runs(plan)],
+        "generalize": [(f"exp6 {suite} {a}", s) for suite, a, _, s in generalize_runs(plan)],
+        "levels": [(f"exp9 {a}", s) for a, _, s in levels_runs(plan)],
         "adaptive": adaptive,
         "noise": noise,
     }
@@ -443,7 +506,7 @@ def fig5_ratio(
     """Fig. 5: per S_t mark, the IQM over the ``high`` runs of :func:`steps_to_marks` divided by that over the
     ``low`` runs, with its 95 % CI: (ratio, low, high). A run whose window never reached a mark does not count
     for it; a mark no run of a side reached is left out."""
-    from baselines.experiments import stats
+    from sweep_env import stats
 
     per_high = [steps_to_marks(r, lo, hi) for r in high]
     per_low = [steps_to_marks(r, lo, hi) for r in low]

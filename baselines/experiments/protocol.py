@@ -13,13 +13,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 import sweep_env
 from baselines.experiments.registry import entry
-from baselines.planners import PoseObservation
-from lcrs_agent.runner import EpisodeResult, Policy, episode_seed, run_episode
+from sweep_env.runner import EpisodeResult, episode_seed, run_episode
 
 CURVE_EVERY = 100  # steps between the points of a coverage curve
 CURVE_EPISODES = 20  # learning episodes, the last ones of a run, whose coverage curves are kept
@@ -87,34 +85,22 @@ def trial_env_kwargs(env_kwargs: dict[str, Any], trial: int) -> dict[str, Any]:
     return {**env_kwargs, "layout_seed": trial}
 
 
-def _write_media(policy: Policy, env: gym.Env, media: tuple[Path, str], seed: int, video: bool) -> None:
+def _write_media(player: Any, kwargs: dict[str, Any], media: tuple[Path, str], seed: int, video: bool) -> None:
+    """One frozen episode of ``player``, rendered: ``name.mp4`` (unless not ``video``) and its last frame."""
     from sweep_env.render import save_png
 
     folder, name = media
+    cap = min(kwargs.get("max_episode_steps") or VIDEO_MAX_STEPS, VIDEO_MAX_STEPS)  # a looping policy is cut here
+    env = player.make_env(**{**kwargs, "render_mode": "rgb_array", "max_episode_steps": cap})
     if video:
         from lcrs_agent.video import record_episode
 
-        _, last = record_episode(env, policy, folder / f"{name}.mp4", seed=seed, every=VIDEO_EVERY)
+        _, last = record_episode(env, player, folder / f"{name}.mp4", seed=seed, every=VIDEO_EVERY)
     else:
-        run_episode(env, policy, seed=seed)
+        run_episode(env, player, seed=seed)
         last = env.render()
+    env.close()
     save_png(last, str(folder / f"final_field_{name}.png"))
-
-
-def _video_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
-    """The env keywords of the media episode: rendered, cut at VIDEO_MAX_STEPS."""
-    cap = min(kwargs.get("max_episode_steps") or VIDEO_MAX_STEPS, VIDEO_MAX_STEPS)
-    return {**kwargs, "render_mode": "rgb_array", "max_episode_steps": cap}
-
-
-def agent_env(spec: Any, kwargs: dict[str, Any]) -> gym.Env:
-    """The env an agent of the registry acts in: its variant's (LCRS), with its pose (planners), or plain."""
-    if spec.kind == "lcrs":
-        from lcrs_agent import make_variant_env
-
-        return make_variant_env(spec.target, **kwargs)
-    env = gym.make(sweep_env.ENV_ID, **kwargs)
-    return PoseObservation(env) if spec.kind == "planner" else env
 
 
 def run_trial(
@@ -130,55 +116,32 @@ def run_trial(
     media: tuple[Path, str] | None = None,
     video: bool = True,
 ) -> TrialRecord:
-    """Run trial ``trial`` of ``agent``: ``episodes`` learning episodes (SB3: ``budget_steps`` steps).
+    """Run trial ``trial`` of ``agent``: ``episodes`` learning episodes (a deep learner: ``budget_steps`` steps),
+    then ``eval_episodes`` of the frozen agent.
 
     ``agent_kwargs`` are LCRSConfig fields of an LCRS variant or hyperparameters
-    of an SB3 agent. ``media=(folder, name)`` also writes ``name.mp4`` (unless
+    of a deep learner. ``media=(folder, name)`` also writes ``name.mp4`` (unless
     ``video`` is False) and ``final_field_name.png`` of one episode of the
     trained (frozen) agent, cut at VIDEO_MAX_STEPS.
     """
     spec = entry(agent)
-    agent_kwargs = dict(agent_kwargs or {})
-    if agent_kwargs and not spec.learns:
-        raise ValueError(f"{agent} takes no agent_kwargs, got {sorted(agent_kwargs)}")
-    kwargs = {**trial_env_kwargs(env_kwargs or {}, trial), **spec.env}
+    kwargs = trial_env_kwargs(env_kwargs or {}, trial)
     if robots != 1:
-        return _run_team_trial(spec, trial, episodes, kwargs, agent_kwargs, robots)
+        if agent_kwargs and not spec.learns:
+            raise ValueError(f"{agent} takes no agent_kwargs, got {sorted(agent_kwargs)}")
+        return _run_team_trial(spec, trial, episodes, {**kwargs, **spec.env}, dict(agent_kwargs or {}), robots)
+    from baselines.experiments import agents
+
     t0 = time.perf_counter()
     seed = trial
     eval_seed = seed + EVAL_SEED_OFFSET
-    results: list[Any]
-    evals: list[Any] = []
-    if spec.kind == "lcrs":
-        from lcrs_agent import evaluate, make_variant, train
-
-        env, policy = make_variant(spec.target, seed=seed, agent_config=agent_kwargs, **kwargs)
-        results = train(env, policy, episodes, seed=seed, curve_every=CURVE_EVERY)
-        evals = evaluate(env, policy, eval_episodes, seed=eval_seed, curve_every=CURVE_EVERY)
-        policy.learning = False
-    elif spec.kind in ("fixed", "planner"):
-        env = agent_env(spec, kwargs)
-        policy = (
-            spec.target.for_config(env.unwrapped.config, seed=seed) if spec.kind == "planner" else spec.target(seed)
-        )
-        results = [
-            run_episode(env, policy, seed=episode_seed(seed, e), curve_every=CURVE_EVERY) for e in range(episodes)
-        ]
-    elif spec.learns_on_budget:
-        if not budget_steps:
-            raise ValueError(f"{agent} needs budget_steps (the LCRS run's steps in the same trial)")
-        policy, kwargs = deep_learner(spec, kwargs, seed, agent_kwargs)
-        results = policy.learn(int(budget_steps))
-        policy.seed_actions(eval_seed)
-        eval_env = agent_env(spec, kwargs)
-        evals = [
-            run_episode(eval_env, policy, seed=episode_seed(eval_seed, e), curve_every=CURVE_EVERY)
-            for e in range(eval_episodes)
-        ]
-    else:  # pragma: no cover - the registry holds only these kinds
-        raise ValueError(f"unknown agent kind {spec.kind!r}")
-    if media is not None:
-        _write_media(policy, agent_env(spec, _video_kwargs(kwargs)), media, episode_seed(eval_seed, 10**6), video)
+    player = agents.make(agent, seed, agent_kwargs)
+    if spec.learns_on_budget and not budget_steps:
+        raise ValueError(f"{agent} needs budget_steps (the LCRS run's steps in the same trial)")
+    results = player.learn(kwargs, budget=budget_steps, episodes=episodes, curve_every=CURVE_EVERY)
+    evals = player.frozen_episodes(kwargs, eval_episodes, eval_seed, CURVE_EVERY) if eval_episodes else []
+    if media is not None:  # its actions go on from the RNG's state after learning and evaluation
+        _write_media(player, kwargs, media, episode_seed(eval_seed, 10**6), video)
     lower = next((r.lower_bound_steps for r in [*results, *evals] if r.lower_bound_steps is not None), None)
     return TrialRecord(
         agent=agent,
@@ -188,27 +151,9 @@ def run_trial(
         episodes=_episodes(results, len(results) - CURVE_EPISODES),
         eval_episodes=_episodes(evals, 0),
         lower_bound_steps=lower,
-        budget_steps=policy.num_timesteps if spec.learns_on_budget else sum(r.steps for r in results),
+        budget_steps=player.steps_trained if spec.learns_on_budget else sum(r.steps for r in results),
         seconds=time.perf_counter() - t0,
     )
-
-
-def deep_learner(
-    spec: Any, kwargs: dict[str, Any], seed: int, agent_kwargs: dict[str, Any]
-) -> tuple[Any, dict[str, Any]]:
-    """A deep learner of the registry (SB3 or ppo_vector) and the env keywords it runs on."""
-    if spec.kind == "sb3":
-        from baselines.sb3 import ENV_KWARGS, SB3Agent
-
-        kwargs = {**kwargs, **ENV_KWARGS.get(spec.target, {})}
-        agent = SB3Agent(
-            spec.target, gym.make(sweep_env.ENV_ID, **kwargs), seed=seed, curve_every=CURVE_EVERY, **agent_kwargs
-        )
-        return agent, kwargs
-    from baselines.ppo_vector import PPOVector, PPOVectorConfig
-
-    config = PPOVectorConfig(obs_mode=spec.target, env_kwargs=kwargs, **agent_kwargs)
-    return PPOVector(config, seed=seed), config.env()
 
 
 def window_mean(rec: TrialRecord, lo: int, hi: int) -> float:
@@ -220,7 +165,6 @@ def _run_team_trial(
     spec: Any, trial: int, episodes: int, kwargs: dict[str, Any], agent_kwargs: dict[str, Any], robots: int
 ) -> TrialRecord:
     """Trial ``trial`` of a team of ``robots`` (the multi-robot stage): the same protocol through the team runner."""
-    import sweep_env
     from baselines.planners.pose import with_pose
     from lcrs_agent.team import make_lcrs_team, robot_seed, run_team_episode, train_team
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.experiments import stats, verdicts
+from baselines.experiments import verdicts
 from baselines.experiments.jobs import RunSpec, load_result
 from baselines.experiments.metrics import episode_metrics, mean_coverage_curve
 from baselines.experiments.plan import (
@@ -40,8 +40,9 @@ from baselines.experiments.plan import (
 from baselines.experiments.plots import plot_coverage_curves, plot_step_curves, save_figure
 from baselines.experiments.protocol import TrialRecord, window_mean
 from baselines.experiments.registry import REGISTRY
-from baselines.experiments.stats import spearman
+from sweep_env import stats
 from sweep_env.files import read_json, write_bytes, write_text
+from sweep_env.stats import spearman
 
 PAPER_ORDER = sorted(PAPER_TABLE4, key=PAPER_TABLE4.get)
 
@@ -69,6 +70,8 @@ class Context:
     """Experiment number -> (its title, its headline figure in one sentence), for the summary."""
     decided: dict[str, Any] = field(default_factory=dict)
     """Each claim's :class:`~baselines.experiments.verdicts.Verdict`, as the sections decided it."""
+    bench: dict[str, dict[str, list[Any]]] = field(default_factory=dict)
+    """Experiment 6's benchmark results (``suite -> agent -> [Result per seed]``): the leaderboard's entries."""
 
     @property
     def window(self) -> tuple[int, int]:
@@ -89,7 +92,7 @@ class Context:
 @dataclass(frozen=True)
 class Trials:
     """One cell of a table: per-trial scores (each run's mean steps over a window of episodes), their aggregate
-    (IQM with its 95 % CI, median, mean; :mod:`baselines.experiments.stats`) and what the time limit cut."""
+    (IQM with its 95 % CI, median, mean; :mod:`sweep_env.stats`) and what the time limit cut."""
 
     scores: tuple[float, ...]
     agg: stats.Aggregate
@@ -171,7 +174,7 @@ def method(ctx: Context) -> list[str]:
         "time limit's steps). Tables give the interquartile mean (IQM) over trials with its 95 % stratified-"
         "bootstrap confidence interval, the median, the mean, the episodes cut and the trials with a cut episode; "
         "comparisons between agents use the probability of improvement (Agarwal et al. 2021; "
-        "`baselines.experiments.stats`). Each claim is decided by a rule stated once "
+        "`sweep_env.stats`). Each claim is decided by a rule stated once "
         "(`baselines.experiments.verdicts`, docs/paper-notes.md).",
         "",
         f"Command: `sweepfield reproduce {'--quick ' if plan.name == 'quick' else ''}--out {ctx.run_dir}` then "
@@ -783,120 +786,176 @@ def experiment5(ctx: Context) -> list[str]:
     return md
 
 
-def experiment6(ctx: Context) -> list[str]:
-    """Generalization: each agent on the train split and on held-out layouts of every family."""
-    from baselines.experiments.generalize import generalize_table, transfer_markdown
-    from baselines.experiments.plan import generalize_runs
+def bench_results(ctx: Context, stage: str) -> dict[str, dict[str, list[Any]]]:
+    """``suite -> agent -> [Result per seed]`` of a benchmark stage ('generalize': experiment 6 and the
+    leaderboard, 'levels': experiment 9), from its finished runs."""
+    from baselines.experiments.generalize import gather
+    from baselines.experiments.plan import generalize_runs, levels_runs
 
     plan = ctx.plan
-    specs = generalize_runs(plan)
-    recs = ctx.records(specs)
-    if not recs:
+    if stage == "generalize":
+        runs, suites = generalize_runs(plan), plan.gen_suites
+    else:
+        runs, suites = [("levels-v1", a, seed, spec) for a, seed, spec in levels_runs(plan)], ("levels-v1",)
+    return gather(runs, ctx.load, suites, on_missing=ctx.missing.update)
+
+
+def _budget_words(plan: Plan, suite: str) -> str:
+    from sweep_env.benchmark import get_suite
+
+    return f"{plan.gen_budget or get_suite(suite).budget:,}"
+
+
+def experiment6(ctx: Context) -> list[str]:
+    """Generalization: every agent on the held-out layouts of each family, trained on rects (heldout-v1: the
+    cross-family block) or on the family's own train split (indist-v1: the in-family block)."""
+    from baselines.experiments.generalize import family_markdown, family_scores
+
+    plan = ctx.plan
+    results = bench_results(ctx, "generalize")
+    ctx.bench = results
+    if not results:
         return []
-    rows = generalize_table(recs)
-    families = list(dict.fromkeys(r.family for r in rows))
-    agents = list(dict.fromkeys(r.agent for r in rows))
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7.5, 4))
-    width = 0.8 / len(agents)
-    for j, a in enumerate(agents):
-        vals = [next((r.ratio for r in rows if r.agent == a and r.family == f), np.nan) for f in families]
-        ax.bar(np.arange(len(families)) + j * width, vals, width, label=a)
-    ax.axhline(1.0, color="k", lw=1, ls="--")
-    ax.set_xticks(np.arange(len(families)) + 0.4 - width / 2, families)
-    ax.set_ylabel("T80 on the test split / on the train split")
-    ax.set_title("Experiment 6: steps on held-out layouts, relative to the training distribution")
-    ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    save_figure(fig, ctx.figs / "exp6_transfer.png")
-    learners = [a for a in plan.gen_learners if a in agents]
-    secs = {a: float(np.mean([r.seconds for r in recs if r.agent == a])) for a in agents}
-    total = sum(r.seconds for r in recs)
-    fewer = [a for a in learners if plan.gen_seeds_of(a) != plan.gen_seeds]  # SB3's, when gen_sb3_seeds differs
-    slow = " and ".join(filter(None, (", ".join(fewer[:-1]), fewer[-1]))) if fewer else ""
-    sb3_seeds = f" ({plan.gen_sb3_seeds} for {slow}, the slowest)" if fewer else ""
+    blocks = {"heldout-v1": "cross-family (trained on `rects`)", "indist-v1": "in-family (trained on the family)"}
+    scores = {suite: family_scores(by_agent) for suite, by_agent in results.items()}
+    limit = f" (here only the first {plan.gen_limit} of each family)" if plan.gen_limit else ""
+    sb3 = [a for a in plan.gen_learners if REGISTRY[a].kind == "sb3"]
+    sb3_words = (
+        f" ({', '.join(sb3)}: {plan.gen_sb3_seeds} seeds on {', '.join(plan.gen_sb3_suites)} only, since SB3's PPO "
+        "trains at about 900 steps/s)"
+        if sb3
+        else ""
+    )
     md = [
         "## Experiment 6: generalization to held-out layouts and other map families",
         "",
-        f"Each learner ({', '.join(learners)}) trains on the train split of `rects` (a new layout each episode) "
-        f"for {plan.gen_budget:,} env steps, {plan.gen_seeds} seeds{sb3_seeds}; the fixed policies and planners "
-        f"({', '.join(a for a in plan.gen_fixed if a in agents)}) do not train and run with one seed. The frozen "
-        f"agent then runs one episode on each of {plan.gen_layouts} layouts of the train split of `rects` "
-        f"(layout seeds 0-{plan.gen_layouts - 1}: the training distribution) and on the first {plan.gen_layouts} "
-        f"of `sweep_env.TEST_LAYOUT_SEEDS` in each family, cut at {plan.gen_max_steps:,} steps (a cut episode "
-        f"counts with those steps). The full test split has 100 layouts; the plan takes {plan.gen_layouts} layouts "
-        "and the seeds above to keep the stage near its hour on 2 cores: its runs' own wall times sum to "
-        f"{total:,.0f} s, at best {total / 120:.0f} min on 2 workers. T80 / lower bound is the mean over test "
-        "episodes of the steps over that layout's zero-overlap lower bound.",
-        "",
-        "![transfer](figures/exp6_transfer.png)",
-        "",
-        *transfer_markdown(rows),
-        "",
-        "Wall time per run (training and evaluation, mean over seeds): "
-        + ", ".join(f"{a} {secs[a]:.0f} s" for a in agents)
-        + ".",
+        "The benchmark's suites (docs/benchmark.md) through `sweep_env.benchmark.evaluate`, the call that scores "
+        "anyone's agent: `heldout-v1` trains each learner on the train split of `rects` (the cross-family block), "
+        "`indist-v1` on each family's own train split (the in-family block), for "
+        f"{_budget_words(plan, 'heldout-v1')} env steps; then one episode on each test layout of every "
+        f"family{limit}, cut at 20 000 steps (a cut episode counts with those steps). Learners: "
+        f"{', '.join(plan.gen_learners)}, {plan.gen_seeds} seed(s){sb3_words}; fixed policies and planners: "
+        f"{', '.join(plan.gen_fixed)} ({plan.gen_seeds} seed(s), a planner one), whose in-family episodes are "
+        "their cross-family ones (they do not train). Scores are per layout: T80 / that layout's zero-overlap "
+        "lower bound, and T80 / BA*'s T80 on the same layout, so that a family's difficulty is not read as a gap. "
+        "Each is the IQM over the episodes (layouts and seeds) with its 95 % bootstrap CI.",
         "",
     ]
-    verdicts = []
-    # The two sets of rects layouts differ in difficulty too: agents that learn nothing measure by how much.
-    fixed = {r.agent: r.ratio for r in rows if r.agent not in learners and r.family == "rects"}
-    if fixed:
-        lo, hi = min(fixed.values()), max(fixed.values())
-        how = "harder than" if lo > 1 else "easier than" if hi < 1 else "about as hard as"
-        verdicts.append(
-            f"The held-out `rects` layouts are {how} train-split layouts 0-"
-            f"{plan.gen_layouts - 1} for agents that learn nothing: "
-            + ", ".join(f"{a} {v:.2f} x" for a, v in fixed.items())
-            + " (the same zero-overlap lower bound on both sets). A learner's own ratio is read against that range."
+    for suite, rows in scores.items():
+        md += [
+            f"### {suite}: {blocks.get(suite, suite)}",
+            "",
+            *family_markdown(rows),
+        ]
+        md.append("")
+    both = [s for s in ("heldout-v1", "indist-v1") if s in scores]
+    if len(both) == 2:
+        cross = {(r.agent, r.family): r for r in scores["heldout-v1"]}
+        learners = [a for a in plan.gen_learners if any(r.agent == a for r in scores["indist-v1"])]
+        lines = []
+        for a in learners:
+            parts = []
+            for r in scores["indist-v1"]:
+                c = cross.get((a, r.family))
+                if r.agent != a or c is None or r.family == "rects":
+                    continue
+                ratio = stats.ratio_of_iqms(
+                    [e["t80_lb"] for res in results["indist-v1"][a] for e in res.episodes if e["family"] == r.family],
+                    [e["t80_lb"] for res in results["heldout-v1"][a] for e in res.episodes if e["family"] == r.family],
+                )
+                parts.append(f"{r.family} {ratio[0]:.3f} [{ratio[1]:.3f}, {ratio[2]:.3f}]")
+            if parts:
+                lines.append(f"`{a}`: " + ", ".join(parts))
+        if lines:
+            md += [
+                "In-family over cross-family (ratio of the IQMs of T80 / lower bound, 95 % CI; below 1: training on "
+                "the family itself helps):",
+                "",
+                *[f"- {x}" for x in lines],
+                "",
+            ]
+    held = scores.get("heldout-v1", [])
+    if held:
+        best = {}
+        for r in held:
+            if r.family == "rects":
+                best[r.agent] = r
+        learners = [best[a] for a in plan.gen_learners if a in best]
+        planners = [best[a] for a in plan.gen_fixed if a in best and REGISTRY[a].kind == "planner"]
+        if learners and planners:
+            bl = min(learners, key=lambda r: r.lb.iqm)
+            bp = min(planners, key=lambda r: r.lb.iqm)
+            ctx.headlines[6] = (
+                "generalization",
+                f"on held-out `rects` layouts (heldout-v1) the best learner, {bl.agent}, takes {bl.lb.iqm:.2f} "
+                f"{bl.lb.ci(2)} x the lower bound (IQM), the best planner, {bp.agent}, {bp.lb.iqm:.2f} "
+                f"{bp.lb.ci(2)} x.",
+            )
+            ctx.findings.append(f"**Generalization (experiment 6):** {ctx.headlines[6][1]}")
+    return md
+
+
+def experiment9(ctx: Context) -> list[str]:
+    """Training-set size (levels-v1): train-set and test-set T80 / lower bound against N, and where the gap
+    closes."""
+    from baselines.experiments.generalize import level_points
+    from sweep_env.benchmark import LEVELS
+
+    plan = ctx.plan
+    results = bench_results(ctx, "levels").get("levels-v1", {})
+    if not results:
+        return []
+    points = level_points(results)
+    if not points:
+        return []
+    pairs = list(dict.fromkeys((p.agent, p.family) for p in points))
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(pairs), figsize=(3.6 * len(pairs), 3.4), squeeze=False)
+    xs = {n: (n if n is not None else 10_000) for n in LEVELS}
+    for ax, (a, f) in zip(axes[0], pairs, strict=True):
+        mine = [p for p in points if p.agent == a and p.family == f]
+        x = [xs[p.n] for p in mine]
+        for split, color in (("train", "tab:blue"), ("test", "tab:red")):
+            aggs = [getattr(p, split) for p in mine]
+            ax.plot(x, [g.iqm for g in aggs], "o-", color=color, label=f"{split} layouts")
+            ax.fill_between(x, [g.low for g in aggs], [g.high for g in aggs], color=color, alpha=0.2)
+        ax.set_xscale("log")
+        ax.set_xticks(list(xs.values()), [str(n) if n is not None else "all" for n in LEVELS])
+        ax.set_xlabel("training layouts N")
+        ax.set_title(f"{a}, {f}", fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("T80 / lower bound (IQM, 95 % CI)")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, ctx.figs / "exp9_levels.png")
+    budget = f"{plan.levels_budget or 500_000:,}"
+    md = [
+        "## Experiment 9: how many training layouts close the generalization gap?",
+        "",
+        "Procgen's protocol for coverage (`levels-v1`, docs/benchmark.md): each learner trains on the first N "
+        f"layouts of a family's train split (N = 1, 10, 100, 1000, all) for {budget} env steps, {plan.levels_seeds} "
+        "seed(s), then runs one episode on up to 20 of its N training layouts and on 20 test layouts (cut at "
+        "20 000 steps). The rule, for " + verdicts.RULES["gap"],
+        "",
+        "![levels](figures/exp9_levels.png)",
+        "",
+        "| agent | family | N | train layouts, IQM [95 % CI] | test layouts, IQM [95 % CI] | test / train [95 % CI] "
+        "| seeds |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for p in points:
+        n = "all" if p.n is None else str(p.n)
+        md.append(
+            f"| {p.agent} | {p.family} | {n} | {p.train.iqm:.2f} {p.train.ci(2)} | {p.test.iqm:.2f} {p.test.ci(2)} "
+            f"| {p.gap[0]:.3f} [{p.gap[1]:.3f}, {p.gap[2]:.3f}] | {p.seeds} |"
         )
-    for a in learners:
-        mine = {r.family: r for r in rows if r.agent == a}
-        if "rects" not in mine:
-            continue
-        worst = max(mine.values(), key=lambda r: r.ratio)
-        same = mine["rects"].ratio
-        if not fixed:
-            judged = ""
-        elif same <= hi * 1.05:
-            judged = " (within the range of the agents that learn nothing: no sign that it fits its training layouts)"
-        else:
-            judged = " (above the range of the agents that learn nothing: it does worse on layouts it never saw)"
-        verdicts.append(
-            f"`{a}`: on held-out `rects` layouts it takes {same:.2f} x its steps on the training distribution"
-            + judged
-            + f"; its worst family is `{worst.family}` ({worst.ratio:.2f} x, {worst.completed:.0%} completed)."
-        )
-    lcrs = next((r for r in rows if r.agent == "lcrs" and r.family == "rects"), None)
-    if lcrs is not None and ctx.by_theta.get(1.0):
-        per = [window_mean(r, *ctx.window) for r in ctx.by_theta[1.0]]
-        one, mid = float(np.mean(per)), float(np.median(per))
-        verdicts.append(
-            f"LCRS's 54-state table does not depend on a layout. Trained on many layouts, frozen LCRS takes "
-            f"{lcrs.t80_train:.0f} steps on train-split layouts 0-{plan.gen_layouts - 1}; trained on one field "
-            f"as the paper does (experiment 1, theta = 100 %, layouts 0-{plan.trials - 1}), it takes {one:.0f} "
-            f"(median over trials {mid:.0f}) over episodes {ctx.window[0]}-{ctx.window[1] - 1} while still "
-            f"learning there: {'more' if lcrs.t80_train > mid else 'fewer'} steps than the median field's own "
-            "training gives."
-        )
-    md += [f"- {v}" for v in verdicts] + [""]
-    best = min((r for r in rows if r.agent in learners and r.family == "rects"), key=lambda r: r.t80_test, default=None)
-    planner = min(
-        (r for r in rows if REGISTRY[r.agent].kind == "planner" and r.family == "rects"),
-        key=lambda r: r.t80_test,
-        default=None,
-    )
-    if best and planner:
-        ctx.headlines[6] = (
-            "generalization",
-            f"on held-out `rects` layouts the best learner, {best.agent}, takes {best.t80_lower:.2f} x the lower "
-            f"bound, the best planner, {planner.agent}, {planner.t80_lower:.2f} x.",
-        )
-        ctx.findings.append(
-            f"**Generalization (experiment 6):** on held-out `rects` layouts the best learner, {best.agent}, takes "
-            f"{best.t80_test:.0f} steps ({best.t80_lower:.2f} x the lower bound, {best.ratio:.2f} x its training "
-            f"distribution); the best planner, {planner.agent}, {planner.t80_test:.0f} ({planner.t80_lower:.2f} x)."
-        )
+    md.append("")
+    lines = []
+    for a, f in pairs:
+        mine = {p.n: p.gap for p in points if p.agent == a and p.family == f}
+        lines.append(verdicts.gap_closes(f"{a} on {f}", mine).line())
+    md += [f"- {x}." for x in lines] + [""]
+    ctx.headlines[9] = ("training-set size", " ".join(x + "." for x in lines))
     return md
 
 
@@ -1178,10 +1237,16 @@ def build_report(run_dir: Path, dest: Path) -> str:
     load = functools.cache(partial(load_result, run_dir / "runs"))  # sections share runs: read each file once
     ctx = Context(plan, run_dir, figs, load, timing=timing)
     sections = (experiment1, experiment2, experiment3, deep_budget, fig6, experiment4, experiment5, experiment6)
-    sections += (experiment7, experiment8, cut_table, discussion)
+    sections += (experiment7, experiment8, experiment9, cut_table, discussion)
     body = [line for section in sections for line in section(ctx)]
     md = header(ctx) + summary(ctx) + method(ctx) + body + appendix(ctx)
     text = "\n".join(md)
     write_text(dest / "REPRODUCTION.md", text)
     write_text(dest / "verdict.md", "\n".join(verdict_lines(ctx)) + "\n")
+    if ctx.bench:  # the package's agents on the leaderboard: their result files, then the page from those alone
+        from baselines.experiments import leaderboard
+
+        folder = dest / "results" / "leaderboard"
+        leaderboard.export(ctx.bench, folder)
+        leaderboard.build(folder, dest)
     return text

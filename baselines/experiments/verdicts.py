@@ -4,7 +4,7 @@ Each rule takes per-trial scores (each trial's mean steps over the window, episo
 :class:`Verdict`: reproduced, partly or not reproduced, the statistic it rests on and the figures behind it.
 The report's discussion, its verdict block (README, docs/verdict.md) and docs/paper-notes.md all take their
 words from here (:data:`RULES`, :meth:`Verdict.line`). The statistics are those of
-:mod:`baselines.experiments.stats`: IQM over trials with a 95 % stratified-bootstrap confidence interval, and the
+:mod:`sweep_env.stats`: IQM over trials with a 95 % stratified-bootstrap confidence interval, and the
 probability of improvement. Figures print with enough digits that a rule's outcome shows in them.
 """
 
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from baselines.experiments import stats
+from sweep_env import stats
 
 REPRODUCED, PARTLY, NOT = "reproduced", "partly reproduced", "not reproduced"
 SPEARMAN_FALL = -0.7
@@ -47,6 +47,12 @@ RULES: dict[str, str] = {
         "a ratio of the paper's (LCRS / Heuristics 0.81, sarsa / LCRS 1.63). The ratio of the IQMs over trials, "
         "95 % CI. Reproduced: the paper's value inside the CI. Partly: the CI on the same side of 1 as the "
         "paper's value. Not: otherwise."
+    ),
+    "gap": (
+        "experiment 9's generalization gap (the package's question, not the paper's). At N training layouts the "
+        "gap is IQM(test) / IQM(train) of T80 / lower bound, 95 % CI (each side resampled). It is closed at N when "
+        "the CI holds 1 or lies below it; the gap closes at the smallest N from which it is closed at every larger "
+        "N, and stays open if it is open at N = all."
     ),
 }
 """Each claim's rule in one paragraph: docs/paper-notes.md prints them (docs/generated/verdict_rules.md)."""
@@ -179,3 +185,23 @@ def paper_ratio(name: str, top: Sequence[float], bottom: Sequence[float], paper:
         outcome = NOT
     evidence = f"{r:.3f} [{lo:.3f}, {hi:.3f}] against the paper's {paper:.2f}"
     return Verdict(name, f"the paper: {paper:.2f}", outcome, "ratio of IQMs over trials [95 % CI]", evidence)
+
+
+def gap_closes(what: str, gaps: Mapping[int | None, tuple[float, float, float]]) -> Verdict:
+    """Experiment 9: ``gaps[N] = (test / train, CI low, CI high)`` per training-set size N (None: all), in
+    increasing N (:data:`RULES`, "gap")."""
+    order = sorted(gaps, key=lambda n: float("inf") if n is None else n)
+    closed = [gaps[n][1] <= 1.0 for n in order]
+    at = None
+    for i in range(len(order)):
+        if all(closed[i:]):
+            at = order[i]
+            break
+    figures = ", ".join(
+        f"N={'all' if n is None else n}: {gaps[n][0]:.3f} [{gaps[n][1]:.3f}, {gaps[n][2]:.3f}]" for n in order
+    )
+    if not order or not closed[-1]:
+        outcome = "the gap stays open"
+    else:
+        outcome = f"the gap closes at N = {'all' if at is None else at}"
+    return Verdict(what, "where does the test/train gap close?", outcome, "test / train IQM ratio [95 % CI]", figures)

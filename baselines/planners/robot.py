@@ -159,6 +159,10 @@ class Planner:
     def observe(self, reward: float, next_obs: Any, terminated: bool, truncated: bool) -> None:
         pass
 
+    def seed_actions(self, seed: int) -> None:
+        """Reseed the fallback bounce's RNG, the planner's only random choice."""
+        self.rng = random.Random(seed)
+
     # ------------------------------------------------------------ the plan
     def plan(self) -> Actions:
         """The planner's algorithm: yields actions; returns when it has nothing left to sweep."""

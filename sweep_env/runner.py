@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -56,6 +57,9 @@ class EpisodeResult:
     """Delta S_max summed over the forward moves that moved: what they would sweep with zero overlap."""
     curve: list[float] | None = None
     """Coverage after every ``curve_every`` steps (only when the runner was asked for it)."""
+    coverage_at: dict[int, float] = field(default_factory=dict)
+    """Coverage after each of the step counts the runner was asked for (``at_steps``); an episode that ended
+    before one holds its final coverage there."""
 
     @property
     def overlap(self) -> float | None:
@@ -72,8 +76,10 @@ class EpisodeTracker:
     through :class:`TrackEpisodes`.
     """
 
-    def __init__(self, info: dict[str, Any], curve_every: int | None = None) -> None:
+    def __init__(self, info: dict[str, Any], curve_every: int | None = None, at_steps: tuple[int, ...] = ()) -> None:
         self.t0 = time.perf_counter()
+        self.at_steps = at_steps
+        self.coverage_at: dict[int, float] = {}
         self.steps, self.ret = 0, 0.0
         self.coverage = info.get("coverage")
         self.reached: dict[float, int] = {}
@@ -120,6 +126,8 @@ class EpisodeTracker:
                 self.rotations += 1
         if self.curve is not None and self.steps % self.curve_every == 0:
             self.curve.append(self.coverage)
+        if self.steps in self.at_steps:
+            self.coverage_at[self.steps] = self.coverage
 
     def result(self, terminated: bool, truncated: bool, info: dict[str, Any]) -> EpisodeResult:
         m = self.motion
@@ -139,6 +147,9 @@ class EpisodeTracker:
             gained=self.gained if m else None,
             gain_max_sum=self.gain_max_sum if m else None,
             curve=self.curve,
+            coverage_at={k: self.coverage_at.get(k, self.coverage) for k in self.at_steps}
+            if self.coverage is not None
+            else {},
         )
 
 
@@ -148,16 +159,19 @@ def run_episode(
     seed: int | None = None,
     max_steps: int | None = None,
     curve_every: int | None = None,
+    options: dict[str, Any] | None = None,
+    at_steps: Callable[[dict[str, Any]], tuple[int, ...]] | tuple[int, ...] = (),
 ) -> EpisodeResult:
-    """Run one episode of ``policy`` in ``env``, from ``env.reset(seed=seed)`` to its end.
+    """Run one episode of ``policy`` in ``env``, from ``env.reset(seed=seed, options=options)`` to its end.
 
     ``max_steps`` (optional) truncates the episode early; the policy then sees
     ``truncated=True`` like a TimeLimit. ``curve_every=k`` records the coverage
-    after every k steps (:attr:`EpisodeResult.curve`).
+    after every k steps (:attr:`EpisodeResult.curve`); ``at_steps`` the coverage after those step counts
+    (:attr:`EpisodeResult.coverage_at`), or a function of the reset's info that gives them.
     """
-    obs, info = env.reset(seed=seed)
+    obs, info = env.reset(seed=seed, options=options)
     policy.begin_episode(obs)
-    tracker = EpisodeTracker(info, curve_every)
+    tracker = EpisodeTracker(info, curve_every, at_steps(info) if callable(at_steps) else at_steps)
     terminated = truncated = False
     while not (terminated or truncated):
         action = policy.act(obs)
