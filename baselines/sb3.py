@@ -1,4 +1,5 @@
-"""Stable-Baselines3 DQN and PPO on SweepField-v0's Discrete(54) observation (SB3 one-hot encodes it).
+"""Stable-Baselines3 DQN and PPO on SweepField-v0's Discrete(54) observation (SB3 one-hot encodes it), and SAC
+on continuous steering.
 
 Hyperparameters live in ``HYPERPARAMS`` and nowhere else. They start from
 rl-baselines3-zoo's values for CartPole-v1 (a small discrete task) and change
@@ -40,6 +41,19 @@ HYPERPARAMS: dict[str, dict[str, Any]] = {
         "exploration_final_eps": 0.04,
         "policy_kwargs": {"net_arch": [64, 64]},
     },
+    # SAC on continuous steering (action_mode="continuous", obs_mode="features"): SB3's defaults (those of the
+    # SAC paper) but a 64 x 64 network and a 100k buffer, as DQN's, for the CPU.
+    "sac": {
+        "learning_rate": 3e-4,
+        "buffer_size": 100_000,
+        "learning_starts": 1000,
+        "batch_size": 256,
+        "tau": 0.005,
+        "gamma": 0.99,
+        "train_freq": 1,
+        "gradient_steps": 1,
+        "policy_kwargs": {"net_arch": [64, 64]},
+    },
     "ppo": {
         "learning_rate": 1e-3,
         "n_steps": 1024,
@@ -60,18 +74,21 @@ HYPERPARAMS["ppo_egocentric"] = {
     "learning_rate": 3e-4,
     "policy_kwargs": {"net_arch": [64, 64], "features_extractor_kwargs": {"cnn_output_dim": 128}},
 }
-POLICIES = {"dqn": "MlpPolicy", "ppo": "MlpPolicy", "ppo_egocentric": "MultiInputPolicy"}
-ENV_KWARGS = {"ppo_egocentric": {"obs_mode": "egocentric"}}
+POLICIES = {"dqn": "MlpPolicy", "ppo": "MlpPolicy", "ppo_egocentric": "MultiInputPolicy", "sac": "MlpPolicy"}
+ENV_KWARGS = {
+    "ppo_egocentric": {"obs_mode": "egocentric"},
+    "sac": {"action_mode": "continuous", "obs_mode": "features"},
+}
 """What an algorithm needs of SweepField-v0 beyond the run's keywords."""
 
 
 def _algo(name: str):
     import torch
-    from stable_baselines3 import DQN, PPO
+    from stable_baselines3 import DQN, PPO, SAC
 
     torch.set_num_threads(1)
     try:
-        return {"dqn": DQN, "ppo": PPO, "ppo_egocentric": PPO}[name]
+        return {"dqn": DQN, "ppo": PPO, "ppo_egocentric": PPO, "sac": SAC}[name]
     except KeyError:
         raise ValueError(f"algo must be one of {', '.join(POLICIES)}, got {name!r}") from None
 
@@ -121,11 +138,12 @@ class SB3Agent:
     def begin_episode(self, obs: int) -> None:
         pass
 
-    def act(self, obs: Any) -> int:
+    def act(self, obs: Any) -> Any:
+        """The model's action for ``obs``: an int, or a (forward, turn) float32 pair under continuous steering."""
         action, _ = self.model.predict(
             obs if isinstance(obs, dict) else np.asarray(obs), deterministic=self.deterministic
         )
-        return int(action)
+        return int(action) if np.ndim(action) == 0 else np.asarray(action, dtype=np.float32)
 
     def observe(self, reward: float, next_obs: int, terminated: bool, truncated: bool) -> None:
         pass
@@ -212,7 +230,10 @@ class SB3VecEnv(_vec_env_base()):
         return {"layout_seed": [o.get("layout_seed") for o in opts]}
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
+        if isinstance(self.action_space, gym.spaces.Box):  # continuous steering: (forward, turn) per env
+            self._actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        else:
+            self._actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
 
     def step_wait(self) -> Any:
         obs, rewards, terminated, truncated, info = self.envs.step(self._actions)

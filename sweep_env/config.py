@@ -80,6 +80,7 @@ OBS_MODES = ("discrete", "features", "egocentric")
 REWARD_MODES = ("paper", "coverage", "coverage_tv")  # sweep_env.rewards
 EGO_CHANNEL_SETS = (("swept", "obstacle", "unknown"), ("swept", "obstacle", "unknown", "frontier"))
 SENSOR_MODELS = ("band", "ray")
+ACTION_MODES = ("discrete", "continuous")  # sweep_env.steering
 
 
 @dataclass(frozen=True)
@@ -137,6 +138,13 @@ class SweepConfig:
     sensor_model: str = "band"
     """'band': distance the robot's body can travel before touching an obstacle; 'ray': distance from
     the robot's edge to the first obstacle on its centre line."""
+    action_mode: str = "discrete"
+    """'discrete' (the paper's Discrete(3): forward, rotate 45 degrees left or right) or 'continuous'
+    (``Box(-1, 1, (2,))``: turn by ``action[1] * max_turn`` degrees, then move ``(action[0] + 1) / 2`` of
+    ``step_length`` along the new heading; :mod:`sweep_env.steering`). Continuous steering needs ``obs_mode``
+    'features' or 'egocentric' (the 54-state code reads along the 8 lattice headings)."""
+    max_turn: float = 45.0
+    """'continuous': the largest turn of one step, degrees in (0, 180]."""
     coverage_goal: float = 0.8
     """The episode terminates when the swept share S_t of the working field reaches this (the paper: 80 %)."""
     layout_seed: int | None = None
@@ -261,6 +269,15 @@ class SweepConfig:
         if chans != EGO_CHANNEL_SETS[0] and self.obs_mode != "egocentric":
             raise ValueError(f"ego_channels={chans!r} are channels of obs_mode='egocentric', not {self.obs_mode!r}")
         set_(self, "ego_channels", chans)
+        check_choice("action_mode", self.action_mode, ACTION_MODES)
+        set_(self, "max_turn", check_real("max_turn", self.max_turn, 0.0, 180.0, lo_open=True))
+        if self.action_mode == "continuous" and self.obs_mode == "discrete":
+            raise ValueError(
+                "action_mode='continuous' needs obs_mode='features' or 'egocentric': the discrete 54-state code "
+                "reads its sensors along the 8 lattice headings"
+            )
+        if self.max_turn != 45.0 and self.action_mode != "continuous":
+            raise ValueError(f"max_turn={self.max_turn!r} is the turn of action_mode='continuous', not 'discrete'")
         set_(self, "coverage_goal", check_real("coverage_goal", self.coverage_goal, 0.0, 1.0, lo_open=True))
         if self.layout_seed is not None:
             set_(self, "layout_seed", check_int("layout_seed", self.layout_seed, 0, MAX_LAYOUT_SEED))
@@ -340,6 +357,11 @@ class SweepConfig:
     def noisy_motion(self) -> bool:
         """Whether forward moves have ``motion_noise``."""
         return self.motion_noise != (0.0, 0.0)
+
+    @property
+    def continuous(self) -> bool:
+        """Whether the robot steers continuously (``action_mode="continuous"``)."""
+        return self.action_mode == "continuous"
 
     @property
     def noisy(self) -> bool:

@@ -33,7 +33,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sweep_env import geometry, noise, rewards, sensors
+from sweep_env import geometry, noise, rewards, sensors, steering
 from sweep_env.config import SweepConfig
 from sweep_env.layout import (  # noqa: F401 (the cell values are re-exported)
     CUSTOM_LAYOUT,
@@ -116,6 +116,62 @@ def noisy_end(lay: Layout, cell: int, nx: float, ny: float) -> tuple[int, int]:
     return row * lay.stride + col, span
 
 
+class Pose(NamedTuple):
+    """Where a continuous steering step leaves a robot (:func:`steered_pose`)."""
+
+    x: float
+    y: float
+    cell: int
+    """The padded flat cell of (x, y)."""
+    angle: float
+    """The heading, degrees in [0, 360)."""
+    heading: int
+    """The nearest lattice heading."""
+    moved: bool
+    collided: bool
+    gain_max: int
+    """Delta S_max of eq. (3) for the move asked for: the cells its cell shift adds on fresh ground, or, for a
+    move that stays in its cell, the whole lattice step's along ``heading``."""
+
+
+def steered_pose(
+    cfg: SweepConfig,
+    body: Body,
+    lay: Layout,
+    x: float,
+    y: float,
+    angle: float,
+    action: tuple[float, float],
+    z: tuple[float, float],
+) -> Pose:
+    """A continuous steering step (:mod:`sweep_env.steering`) of a robot at (x, y) facing ``angle`` degrees: turn
+    by ``action[1] * max_turn``, then move ``(action[0] + 1) / 2`` of ``step_length`` along the new heading,
+    ``motion_noise`` added as :func:`noisy_destination` adds it with the deviates ``z``. The move is blocked
+    (the robot stays, turned) when a cell on the way does not fit the body (``lay.reach``)."""
+    angle = steering.turned(angle, action[1], cfg.max_turn)
+    heading = steering.lattice_heading(angle)
+    here = lay.flat(math.floor(y) + lay.pad, math.floor(x) + lay.pad)
+    dist = steering.distance_of(action[0], cfg.step_length)
+    if dist == 0.0:  # a turn in place
+        return Pose(x, y, here, angle, heading, False, False, body.gain_max[heading])
+    nx, ny = noisy_destination(x, y, dist, angle, cfg.motion_noise, z[0], z[1])
+    end, blocked = steering.move(lay.reach.ravel(), lay.stride, lay.pad, x, y, nx, ny)
+    gain_max = body.shift_gain(math.floor(nx) - math.floor(x), math.floor(ny) - math.floor(y))
+    gain_max = gain_max or body.gain_max[heading]
+    if blocked:
+        return Pose(x, y, here, angle, heading, False, True, gain_max)
+    return Pose(nx, ny, end, angle, heading, True, False, gain_max)
+
+
+def steered_readings(cfg: SweepConfig, lay: Layout, body: Body, x: float, y: float, angle: float) -> list[float]:
+    """Continuous steering: the front, left and right readings in px of a robot at (x, y) facing ``angle`` degrees
+    (:func:`steering.readings`): a band sensor until its centre enters a cell where the body would not fit, a ray
+    until its centre line enters an obstacle, from the robot's edge."""
+    ray = cfg.sensor_model == "ray"
+    mask = lay.blocked.ravel() if ray else lay.reach.ravel()
+    return steering.readings(mask, ray, lay.stride, lay.pad, x, y, angle, body.sensor_offset, cfg.far_range)
+
+
 class Reading(NamedTuple):
     """One robot's sensing at one step: what every observation mode is built from."""
 
@@ -128,7 +184,7 @@ class Reading(NamedTuple):
     misread: bool
     """Whether the swept flag was misread this step (``swept_flip_prob``)."""
     steps: tuple[int, int, int]
-    """The noise-free lattice cell steps behind the distances."""
+    """The noise-free lattice cell steps behind the distances ((0, 0, 0) under continuous steering)."""
 
 
 class Body:
@@ -178,6 +234,15 @@ class Body:
         self.sensor_kind = cfg.sensor_model
         self._robot_steps: dict[str, tuple[np.ndarray, ...]] = {}
         self._bands: dict[int, tuple[np.ndarray, list[int]]] = {}
+        self._shift_gain: dict[tuple[int, int], int] = {}
+
+    def shift_gain(self, dx: int, dy: int) -> int:
+        """Delta S_max of a move by the cell shift (dx, dy): the cells it adds to the footprint on fresh ground (a
+        continuous steering step's; built on first use)."""
+        key = (dx, dy)
+        if key not in self._shift_gain:
+            self._shift_gain[key] = len(geometry.crescent_offsets(self.radius, key))
+        return self._shift_gain[key]
 
     def band(self, h: int) -> tuple[np.ndarray, list[int]]:
         """The band ahead along ``h`` out to the far range as flat offsets, nearest first, and the counts per
@@ -239,6 +304,8 @@ class Field:
         self.x = [0.0] * n_robots
         self.y = [0.0] * n_robots
         self.heading = [cfg.start_heading] * n_robots
+        self.angle = [45.0 * cfg.start_heading] * n_robots
+        """Continuous steering: each robot's heading in degrees (``heading`` is then the nearest lattice one)."""
         self.swept = 0
         self.shared_cells = 0
         self.tv_change = 0  # the swept map's total variation change of the last sweep (reward_mode="coverage_tv")
@@ -305,6 +372,7 @@ class Field:
             self.cell[i] = lay.flat(row, col)
             self.x[i], self.y[i] = col - lay.pad + 0.5, row - lay.pad + 0.5
             self.heading[i] = h
+            self.angle[i] = 45.0 * h
         return [self.sweep(self.cell[i], i) for i in range(len(poses))]
 
     @property
@@ -403,6 +471,25 @@ class Field:
         """Rotate robot ``i`` by ``turn`` * 45 degrees (+1 left, -1 right)."""
         self.heading[i] = (self.heading[i] + turn) % 8
 
+    def steer(self, i: int, action: tuple[float, float]) -> tuple[int, int, bool, float]:
+        """Robot ``i`` steers continuously (:func:`steered_pose`), then sweeps where it ends; returns what
+        :meth:`act` does."""
+        cfg = self.config
+        z = noise.normal_pair(self.noise_seed, self.t, i, noise.MOTION) if cfg.noisy_motion else (0.0, 0.0)
+        pose = steered_pose(cfg, self.body, self.layout, self.x[i], self.y[i], self.angle[i], action, z)
+        self.angle[i], self.heading[i] = pose.angle, pose.heading
+        gain = 0
+        self.tv_change = 0
+        if pose.moved:
+            self.x[i], self.y[i], self.cell[i] = pose.x, pose.y, pose.cell
+            gain = self.sweep(pose.cell, i)
+        reward = rewards.reward(cfg, gain, pose.gain_max, self.working_area, self.tv_change, pose.collided)
+        return gain, pose.gain_max, pose.collided, reward
+
+    def steered_distances(self, i: int) -> list[float]:
+        """Continuous steering: robot ``i``'s front, left and right readings in px (:func:`steered_readings`)."""
+        return steered_readings(self.config, self.layout, self.body, self.x[i], self.y[i], self.angle[i])
+
     def begin_step(self) -> None:
         """A new (team) step: the noise draws of the moves and readings that follow are this step's."""
         self.t += 1
@@ -492,10 +579,13 @@ class Field:
         probability ``swept_flip_prob``. The noise is this step's draws (:mod:`sweep_env.noise`).
         """
         cfg, body = self.config, self.body
-        steps = self.sensor_steps(i)
-        (sf, sl, sr), off = body.sensor_scales[self.heading[i]], body.sensor_offset
         distance, reading = sensors.distance, sensors.reading
-        d = [distance(steps[0], sf, off), distance(steps[1], sl, off), distance(steps[2], sr, off)]
+        if cfg.continuous:
+            steps, d = (0, 0, 0), self.steered_distances(i)
+        else:
+            steps = self.sensor_steps(i)
+            (sf, sl, sr), off = body.sensor_scales[self.heading[i]], body.sensor_offset
+            d = [distance(steps[0], sf, off), distance(steps[1], sl, off), distance(steps[2], sr, off)]
         if cfg.sensor_noise:
             z, std = noise.sensor_normals(self.noise_seed, self.t, i), cfg.sensor_noise
             d = [d[0] + std * z[0], d[1] + std * z[1], d[2] + std * z[2]]
@@ -514,7 +604,7 @@ class Field:
         """Robot ``i``'s ``info``: plain numbers and arrays (so vector envs stack them); eq. (3) can be rebuilt
         from it as ``2 * gain_cells / gain_max - 1``."""
         area = self.working_area
-        return {
+        out = {
             "coverage": self.swept / area,
             "coverage_gain": gain / area,
             "gain_cells": gain,
@@ -528,3 +618,6 @@ class Field:
             "layout_seed": self.layout_seed,
             "layout_family": self.family,
         }
+        if self.config.continuous:
+            out["angle"] = self.angle[i]
+        return out

@@ -6,12 +6,12 @@ from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
 from sweep_env import noise, observations, render, sensors
 from sweep_env.config import config_from
 from sweep_env.dynamics import Field, lower_bound_steps
 from sweep_env.layout import Layout, episode_seed, pinned_layout, seeded_layout
+from sweep_env.steering import action_space, steering_action
 
 FORWARD, ROTATE_LEFT, ROTATE_RIGHT = 0, 1, 2
 ACTION_NAMES = ("forward", "rotate_left", "rotate_right")
@@ -23,7 +23,8 @@ class SweepFieldEnv(gym.Env):
     Observation: ``Discrete(54)``, see :func:`sweep_env.encode_obs`
     (front, left, right readings in {none, far, close} and alpha of eq. 2); with
     ``obs_mode="features"`` or ``"egocentric"`` the spaces of :mod:`sweep_env.observations`.
-    Actions: 0 forward, 1 rotate left 45 degrees, 2 rotate right 45 degrees.
+    Actions: 0 forward, 1 rotate left 45 degrees, 2 rotate right 45 degrees; with ``action_mode="continuous"``
+    a (forward, turn) pair in [-1, 1] (:mod:`sweep_env.steering`).
     Reward: eq. (3), ``2 * gain / gain_max - 1`` with the gain in swept cells and
     ``gain_max`` (Delta S_max) the cells a forward move adds on fresh ground (``reward_mode``:
     :mod:`sweep_env.rewards`).
@@ -41,7 +42,7 @@ class SweepFieldEnv(gym.Env):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": cfg.render_fps}
         self.observation_space = observations.observation_space(cfg)
-        self.action_space = spaces.Discrete(3)
+        self.action_space = action_space(cfg)
         self.field = Field(cfg, 1)
         self.ego = observations.EgoMaps(cfg) if cfg.obs_mode == "egocentric" else None
         if self.ego is not None:
@@ -80,11 +81,16 @@ class SweepFieldEnv(gym.Env):
         reward, whether the coverage goal is reached, False (the time limit is Gymnasium's), and the info."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        if action not in (0, 1, 2):  # accepts Python and numpy integers
-            raise ValueError(f"action must be 0 (forward), 1 (rotate left) or 2 (rotate right), got {action!r}")
         f = self.field
-        f.begin_step()
-        gain, gain_max, collided, reward = f.act(0, action)  # the move and eq. (3)
+        if self.config.continuous:
+            steer = steering_action(action)
+            f.begin_step()
+            gain, gain_max, collided, reward = f.steer(0, steer)  # turn, move and eq. (3)
+        else:
+            if action not in (0, 1, 2):  # accepts Python and numpy integers
+                raise ValueError(f"action must be 0 (forward), 1 (rotate left) or 2 (rotate right), got {action!r}")
+            f.begin_step()
+            gain, gain_max, collided, reward = f.act(0, action)  # the move and eq. (3)
         terminated = f.swept >= f.target
         self._t += 1
         self._return += reward

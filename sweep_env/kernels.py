@@ -70,6 +70,10 @@ class Tables(NamedTuple):
     runs: np.ndarray
     """(8, R, 2): per heading the front field's runs of row-contiguous cells (start offset, length): front_runs."""
     nruns: np.ndarray
+    frontier: np.ndarray = np.zeros((1, 1), dtype=np.int8)
+    """(n, cells) int8: each env's frontier flags (EgoBatch.frontier), kept up to date as cells are swept and
+    sensed, their counts in channel 3 of the blocks; a dummy without the frontier channel."""
+    has_frontier: bool = False
 
 
 class Observing(NamedTuple):
@@ -188,6 +192,9 @@ def _sweep_one(t: Tables, i: int, cell: int) -> int:
             if t.ego:
                 _ego_count(t, i, cell + f, 0)
                 _ego_mark(t, i, cell + f, 1)
+            t.flat_state[j] = 2
+            if t.has_frontier:
+                _frontier_swept(t, i, cell + f)
         t.flat_state[j] = 2
     return g
 
@@ -199,11 +206,52 @@ def _ego_count(t: Tables, i: int, c: int, channel: int) -> None:
     t.blocks16[i, channel, r // 16, col // 16] += 1
 
 
-def _ego_mark(t: Tables, i: int, c: int, value: int) -> None:
-    """Mark cell c of env i's map ``value`` (1 free, 2 obstacle) if it is unknown, and count it (EgoMaps._mark)."""
+def _ego_mark(t: Tables, i: int, c: int, value: int) -> bool:
+    """Mark cell c of env i's map ``value`` (1 free, 2 obstacle) if it is unknown, and count it (EgoMaps._mark);
+    whether it was unknown."""
     if t.known[i, c] == 0:
         t.known[i, c] = value
         _ego_count(t, i, c, 2 if value == 1 else 1)
+        return True
+    return False
+
+
+def _frontier_at(t: Tables, i: int, c: int) -> None:
+    """Bring cell c's frontier flag of env i up to date, and its block counts (observations.refresh_frontier's
+    rule: known free, unswept, a swept 4-neighbour)."""
+    w, origin, state = t.stride, t.base[i], t.flat_state
+    r, col = c // w, c % w
+    new = 0
+    if (
+        t.known[i, c] == 1
+        and state[origin + c] != 2
+        and (
+            (col > 0 and state[origin + c - 1] == 2)
+            or (col < w - 1 and state[origin + c + 1] == 2)
+            or (r > 0 and state[origin + c - w] == 2)
+            or (r < t.nrows - 1 and state[origin + c + w] == 2)
+        )
+    ):
+        new = 1
+    if new != t.frontier[i, c]:
+        t.frontier[i, c] = new
+        delta = 1 if new == 1 else -1
+        t.blocks4[i, 3, r // 4, col // 4] += delta
+        t.blocks16[i, 3, r // 16, col // 16] += delta
+
+
+def _frontier_swept(t: Tables, i: int, c: int) -> None:
+    """Cell c of env i was just swept: its flag and its 4-neighbours' may change."""
+    w = t.stride
+    _frontier_at(t, i, c)
+    if c % w > 0:
+        _frontier_at(t, i, c - 1)
+    if c % w < w - 1:
+        _frontier_at(t, i, c + 1)
+    if c >= w:
+        _frontier_at(t, i, c - w)
+    if c + w < t.ncells:
+        _frontier_at(t, i, c + w)
 
 
 def _bit(bits: np.ndarray, row: int, c: int) -> bool:
@@ -489,7 +537,8 @@ def _ego_sense(
             if band_model:
                 n_free = upto[d, free_to if free_to >= 0 else upto.shape[1] + free_to]  # Python's index -1
                 for m in range(n_free):
-                    _ego_mark(t, i, c + bands[d, m], 1)
+                    if _ego_mark(t, i, c + bands[d, m], 1) and t.has_frontier:  # it may be a frontier cell now
+                        _frontier_at(t, i, c + bands[d, m])
                 if seen:
                     at = c + k * dstep[d]
                     for f in fp:
@@ -497,7 +546,8 @@ def _ego_sense(
                             _ego_mark(t, i, at + f, 2)
             else:
                 for m in range(1, free_to + 1):
-                    _ego_mark(t, i, c + m * dstep[d], 1)
+                    if _ego_mark(t, i, c + m * dstep[d], 1) and t.has_frontier:
+                        _frontier_at(t, i, c + m * dstep[d])
                 at = c + k * dstep[d]
                 if seen and _bit(blocked, t.slot[i], at):
                     _ego_mark(t, i, at, 2)
@@ -514,8 +564,9 @@ def _ego_crops(
     """observations._crop_all, compiled: out[j] the (9, 36 * 36) uint8 maps of env envs[j]; ``offsets``
     (3 scales, 2, 8 headings, 36 * 36) the crop cells' (dy, dx) per scale and heading."""
     h, w = t.nrows, t.stride
-    state, known, b4, b16 = t.flat_state, t.known, t.blocks4, t.blocks16
+    state, known, b4, b16, fr = t.flat_state, t.known, t.blocks4, t.blocks16, t.frontier
     size = offsets.shape[3]
+    nch = 4 if t.has_frontier else 3  # channels per scale: swept, obstacle, unknown (, frontier)
     for j in numba_prange(envs.shape[0]):
         i, hd = envs[j], headings[j]
         row, col = cells[j] // w, cells[j] % w
@@ -529,15 +580,19 @@ def _ego_crops(
                 o[0, m] = 255 if state[base + v] == 2 else 0
                 o[1, m] = 255 if kn == 2 else 0
                 o[2, m] = 255 if kn == 0 else 0
+                if nch == 4:
+                    o[3, m] = 255 if fr[i, v] == 1 else 0
             else:
                 o[0, m], o[1, m], o[2, m] = 0, 255, 0
+                if nch == 4:
+                    o[3, m] = 0
         for si in range(2):
             blocks = b4 if si == 0 else b16
             shift = 2 if si == 0 else 4  # y >> shift is y // 4 or y // 16, negative y included
             area = 1 << (2 * shift)
             scale = 255.0 / area
             bh, bw = blocks.shape[2], blocks.shape[3]
-            ch = 3 * (si + 1)
+            ch = nch * (si + 1)
             for m in range(size):
                 by = (row + offsets[si + 1, 0, hd, m]) >> shift
                 bx = (col + offsets[si + 1, 1, hd, m]) >> shift
@@ -546,8 +601,12 @@ def _ego_crops(
                     o[ch, m] = np.uint8(blocks[i, 0, by, bx] * scale)
                     o[ch + 1, m] = np.uint8(ob * scale)
                     o[ch + 2, m] = np.uint8((area - blocks[i, 2, by, bx] - ob) * scale)
+                    if nch == 4:
+                        o[ch + 3, m] = np.uint8(blocks[i, 3, by, bx] * scale)
                 else:
                     o[ch, m], o[ch + 1, m], o[ch + 2, m] = 0, 255, 0
+                    if nch == 4:
+                        o[ch + 3, m] = 0
 
 
 # SplitMix64's constants, as sweep_env.noise has them.
@@ -595,6 +654,7 @@ if numba is not None:
     _inline = numba.njit(cache=True, nogil=True, inline="always")
     _sweep_one, _blocked, _bit = _inline(_sweep_one), _inline(_blocked), _inline(_bit)
     _ego_count, _ego_mark = _inline(_ego_count), _inline(_ego_mark)
+    _frontier_at, _frontier_swept = _inline(_frontier_at), _inline(_frontier_swept)
     _sweep, _forward, _front_counts = _jit(_sweep), _jit(_forward), _jit(_front_counts)
     _uniform, _pair = _jit(_uniform), _jit(_pair)
     _move_one, _move_noisy_one, _front_one, _observe_one = (
@@ -730,12 +790,14 @@ def ego_sense(
 
 
 def ego_crops(t: Tables, envs: np.ndarray, cells: np.ndarray, headings: np.ndarray) -> np.ndarray:
-    """The (n, 9, 36, 36) uint8 egocentric maps of the envs ``envs`` (observations._crop_all's values)."""
+    """The (n, 9, 36, 36) uint8 egocentric maps of the envs ``envs`` (n, 12, 36, 36 with the frontier;
+    observations._crop_all's values)."""
     from sweep_env.observations import EGO_SIZE, crop_offsets
 
-    out = np.empty((len(envs), 9, EGO_SIZE * EGO_SIZE), dtype=np.uint8)
+    nch = 12 if t.has_frontier else 9
+    out = np.empty((len(envs), nch, EGO_SIZE * EGO_SIZE), dtype=np.uint8)
     _ego_crops(t, envs, cells, headings, crop_offsets(), out)
-    return out.reshape(len(envs), 9, EGO_SIZE, EGO_SIZE)
+    return out.reshape(len(envs), nch, EGO_SIZE, EGO_SIZE)
 
 
 def threads() -> int:

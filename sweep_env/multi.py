@@ -56,6 +56,8 @@ class SweepFieldParallelEnv(ParallelEnv):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.config = cfg = config_from(kwargs)
+        if cfg.continuous:
+            raise ValueError("action_mode='continuous' steers one robot (SweepField-v0 and its vector env), not a team")
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": cfg.render_fps}
         self.possible_agents = [f"robot_{i}" for i in range(self.n_robots)]

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from sweep_env import geometry, sensors
+from sweep_env import geometry, sensors, steering
 from sweep_env.config import SweepConfig
 
 EGO_SIZE = 36  # cells a side: the smallest image Stable-Baselines3's NatureCNN takes
@@ -40,6 +40,7 @@ FEATURES = ("front", "left", "right", "front_swept", "sin_heading", "cos_heading
 UNKNOWN, FREE, OBSTACLE = 0, 1, 2
 
 _ANGLES = [math.radians(45.0 * h) for h in range(8)]
+_RAD = math.pi / 180.0
 _SIN = np.array([math.sin(a) for a in _ANGLES], dtype=np.float32)
 _COS = np.array([math.cos(a) for a in _ANGLES], dtype=np.float32)
 _SIN[[0, 4]] = 0.0  # exact zeros, not 1e-16
@@ -61,16 +62,24 @@ def observation_space(cfg: SweepConfig) -> spaces.Space:
     return spaces.Dict({"maps": maps, "features": features_space()})
 
 
-def features(distances: Any, front_swept: Any, misread: Any, heading: Any, alpha: Any, far_range: float) -> np.ndarray:
+def features(
+    distances: Any, front_swept: Any, misread: Any, heading: Any, alpha: Any, far_range: float, angle: Any = None
+) -> np.ndarray:
     """The ``features`` vector (see the module docstring): (7,) for one robot, or (n, 7) from (n, 3) distances
     and (n,) arrays of the rest (the vector env). ``front_swept`` is the true S'_t; where ``misread`` it shows
-    1 - S'_t, as alpha (given as observed) is flipped there."""
+    1 - S'_t, as alpha (given as observed) is flipped there. Under continuous steering the sine and cosine are
+    those of ``angle`` (degrees), computed one value at a time so that one robot and a batch agree bit for bit."""
     d = np.asarray(distances)
     out = np.empty((*d.shape[:-1], 7), dtype=np.float32)
     out[..., :3] = np.clip(d / far_range, 0.0, 1.0)
     out[..., 3] = np.where(misread, 1.0 - np.asarray(front_swept), front_swept)
-    out[..., 4] = _SIN[heading]
-    out[..., 5] = _COS[heading]
+    if angle is None:
+        out[..., 4] = _SIN[heading]
+        out[..., 5] = _COS[heading]
+    else:
+        rad = [float(a) * _RAD for a in np.ravel(angle)]
+        out[..., 4] = np.reshape([math.sin(r) for r in rad], np.shape(angle))
+        out[..., 5] = np.reshape([math.cos(r) for r in rad], np.shape(angle))
     out[..., 6] = alpha
     return out
 
@@ -248,6 +257,22 @@ class EgoMaps:
                 self._mark(cell + step * np.arange(1, free_to + 1), FREE)
                 if seen and blocked[cell + k * step]:  # another robot's body is no obstacle of the field
                     self._mark(np.array([cell + k * step]), OBSTACLE)
+
+    def sense_steered(self, x: float, y: float, angle: float, distances: Any) -> None:
+        """Continuous steering: what the three sensors at (x, y) facing ``angle`` degrees reported (``distances``,
+        px): the cells on each centre line before the reading free, and the obstacle cells met there (for a band
+        sensor those of the footprint at the cell its centre would enter; :func:`steering.seen_cells`)."""
+        lay, body, cfg = self.layout, self.body, self.cfg
+        blocked = lay.blocked.ravel()
+        for turn, dist in zip(steering.SENSOR_TURNS, distances, strict=True):
+            free, hit = steering.seen_cells(
+                lay.shape, lay.pad, x, y, angle + turn, float(dist), body.sensor_offset, cfg.far_range
+            )
+            self._mark(np.array(free, dtype=np.int64), FREE)
+            if hit >= 0:
+                touched = np.array([hit]) if cfg.sensor_model == "ray" else hit + body.footprint[0] + body.footprint[1]
+                touched = touched[(touched >= 0) & (touched < len(blocked))]
+                self._mark(touched[blocked[touched]], OBSTACLE)
 
     def crops(self, state: np.ndarray, cell: int, heading: int, misread: bool = False) -> np.ndarray:
         """The (9, 36, 36) uint8 maps around a robot at ``cell`` facing ``heading``; ``misread``: the swept
@@ -521,8 +546,14 @@ def encode(cfg: SweepConfig, field, i: int, reading, ego) -> object:
     if cfg.obs_mode == "discrete":
         return reading.code
     h = field.heading[i]
-    feats = features(reading.distances, reading.front_swept, reading.misread, h, reading.code % 2, cfg.far_range)
+    angle = field.angle[i] if cfg.continuous else None
+    alpha = reading.code % 2
+    feats = features(reading.distances, reading.front_swept, reading.misread, h, alpha, cfg.far_range, angle)
     if cfg.obs_mode == "features":
         return feats
-    maps = ego.observe(field.state, field.cell[i], h, reading.steps, reading.distances, reading.misread)
+    if cfg.continuous:
+        ego.sense_steered(field.x[i], field.y[i], angle, reading.distances)
+        maps = ego.crops(field.state, field.cell[i], h, reading.misread)
+    else:
+        maps = ego.observe(field.state, field.cell[i], h, reading.steps, reading.distances, reading.misread)
     return {"maps": maps, "features": feats}

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import contextlib
-from typing import TYPE_CHECKING
+import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sweep_env import geometry, sensors
-from sweep_env.dynamics import SWEPT
+from sweep_env import geometry, sensors, steering
+from sweep_env.dynamics import SWEPT, steered_readings
 
 if TYPE_CHECKING:
     from sweep_env.config import SweepConfig
@@ -66,6 +67,12 @@ def draw_field(
     for i in range(field.n):
         cell, h = field.cell[i], field.heading[i]
         row, col = divmod(cell, lay.stride)
+        if cfg.continuous:  # the rays and the heading along the real heading
+            _draw_steered(img, field, cfg, i, off)
+            ys, xs = np.divmod(lay.footprint + cell, lay.stride)
+            img[ys - off, xs - off] = colors[i % len(colors)]
+            _draw_line(img, field.x[i], field.y[i], field.angle[i], r, lay.pad - off, COLORS["heading"])
+            continue
         # Sensor rays, coloured by their noise-free reading, out to the first blocked cell.
         for k, d in zip(field.sensor_steps(i), sensors.directions(h), strict=True):
             dx, dy = geometry.HEADING_DIRS[d]
@@ -89,6 +96,28 @@ def draw_field(
     if s > 1:
         img = np.repeat(np.repeat(img, s, axis=0), s, axis=1)
     return img
+
+
+def _draw_line(img: np.ndarray, x: float, y: float, angle: float, length: float, shift: int, color: Any) -> None:
+    """Paint the cells the segment from (x, y) along ``angle`` degrees enters, out to ``length`` px (image index =
+    field index + ``shift``)."""
+    a = math.radians(angle)
+    img[math.floor(y) + shift, math.floor(x) + shift] = color
+    for col, row, _ in steering.cells_along(x, y, math.cos(a), -math.sin(a), length):
+        if 0 <= row + shift < img.shape[0] and 0 <= col + shift < img.shape[1]:
+            img[row + shift, col + shift] = color
+
+
+def _draw_steered(img: np.ndarray, field: Field, cfg: SweepConfig, i: int, off: int) -> None:
+    """Continuous steering: robot i's three rays along its real heading, coloured by their noise-free reading, out
+    to the obstacle (the reading plus the radius: a band's centre travels its reading, a ray's starts at the
+    edge)."""
+    x, y, angle = field.x[i], field.y[i], field.angle[i]
+    readings = steered_readings(cfg, field.layout, field.body, x, y, angle)
+    for dist, turn in zip(readings, steering.SENSOR_TURNS, strict=True):
+        reading = 2 if dist < cfg.close_range else 1 if dist < cfg.far_range else 0
+        reach = dist + cfg.robot_radius
+        _draw_line(img, x, y, angle + turn, reach, field.layout.pad - off, RAY_COLORS[reading])
 
 
 def draw_frame(env: SweepFieldEnv) -> np.ndarray:

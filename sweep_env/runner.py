@@ -111,7 +111,8 @@ class EpisodeTracker:
             if self.coverage >= self._next:
                 self._advance()
         if self.motion:
-            if action == FORWARD:
+            # a move: forward, or a continuous (forward, turn) pair that asks for any distance (steering.distance_of)
+            if action == FORWARD if np.ndim(action) == 0 else float(action[0]) > -1.0:
                 if info["collided"]:
                     self.blocked += 1
                 else:

@@ -24,12 +24,11 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sweep_env import kernels, noise, observations, rewards, sensors
+from sweep_env import kernels, noise, observations, rewards, sensors, steering
 from sweep_env.config import check_int, config_from
 from sweep_env.dynamics import (
     SWEPT,
@@ -39,6 +38,8 @@ from sweep_env.dynamics import (
     lower_bound_steps,
     noisy_destination,
     noisy_end,
+    steered_pose,
+    steered_readings,
     theta_at,
 )
 from sweep_env.geometry import bit_at
@@ -56,7 +57,7 @@ class Grid(NamedTuple):
 
 
 # What a copy keeps besides the configuration: the per-env dynamic state (the swept map goes apart, as bits).
-_DYNAMIC = ("cell", "pos", "heading", "layout_seed", "swept", "lower", "steps", "noise_seed")
+_DYNAMIC = ("cell", "pos", "heading", "angle", "layout_seed", "swept", "lower", "steps", "noise_seed")
 
 
 class SweepFieldVectorEnv(VectorEnv):
@@ -87,7 +88,7 @@ class SweepFieldVectorEnv(VectorEnv):
         self.config = cfg = config_from(kwargs)
         self.backend = backend
         # Compiled sweeps and front counts (sweep_env.kernels); reward_mode="coverage_tv" reads each swept cell's
-        # neighbours, which only the NumPy path does.
+        # neighbours and continuous steering walks segments, which only the NumPy path does.
         numpy_only = _numpy_only(cfg)
         if backend == "numba" and numpy_only:
             raise ValueError(
@@ -107,7 +108,7 @@ class SweepFieldVectorEnv(VectorEnv):
         """The spaces and the info mask, which follow from the configuration (made again, not pickled)."""
         n = self.num_envs
         self.single_observation_space = observations.observation_space(self.config)
-        self.single_action_space = spaces.Discrete(3)
+        self.single_action_space = steering.action_space(self.config)
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         # Every info key is present in every env: one read-only all-True mask serves as each "_key" mask.
@@ -146,6 +147,7 @@ class SweepFieldVectorEnv(VectorEnv):
         self.pos = np.zeros((n, 2))  # (x, y) px; x and y are views of its columns
         self.x, self.y = self.pos[:, 0], self.pos[:, 1]
         self.heading = np.zeros(n, dtype=np.int64)
+        self.angle = np.zeros(n)  # continuous steering: degrees (heading is then the nearest lattice one)
         self.layout_seed = np.zeros(n, dtype=np.int64)
         self.family = np.full(n, layout_family(cfg), dtype=object)
         self.family.flags.writeable = False  # one array serves every info
@@ -193,6 +195,7 @@ class SweepFieldVectorEnv(VectorEnv):
             *(self.move_flat, self.move_cells, self.move_dx, self.move_dy, self.footprint, self.front, self.front_len),
             *(lay.stride, lay.shape[0], lay.pad, self.move_length, self.gain_max, ego, known, blocks[4], blocks[16]),
             *kernels.front_runs(self.front, self.front_len, lay.stride),
+            *(self.ego_batch.frontier, True) if ego and self.ego_batch.frontier is not None else (),
         )
         self.all_envs = np.arange(n, dtype=np.int64)
         self.observing = kernels.Observing(
@@ -306,6 +309,7 @@ class SweepFieldVectorEnv(VectorEnv):
         self.cell[i] = start
         self.x[i], self.y[i] = col - self.pad + 0.5, row - self.pad + 0.5
         self.heading[i] = cfg.start_heading
+        self.angle[i] = 45.0 * cfg.start_heading
         self.steps[i] = 0
         if cfg.noisy:  # after the layout draw, as SweepFieldEnv.reset draws it
             self.noise_seed[i] = noise.draw_seed(self._rngs[i])
@@ -348,8 +352,10 @@ class SweepFieldVectorEnv(VectorEnv):
         says."""
         if not self._allocated:
             raise RuntimeError("call reset() before step()")
-        act = np.asarray(actions)
         n = self.num_envs
+        if self.config.continuous:
+            return self._steer(actions)
+        act = np.asarray(actions)
         if act.shape != (n,) or act.dtype.kind not in "iu":
             raise ValueError(f"actions must be {n} integers in {{0, 1, 2}}, got {actions!r}")
         act = act.astype(np.int64, copy=False)
@@ -397,6 +403,46 @@ class SweepFieldVectorEnv(VectorEnv):
                 gain[idx] = self._sweep(idx, self.cell[idx])
         self.heading = self.turn[act, h0]  # forward keeps it
         reward = rewards.reward(cfg, gain, gain_max, self.area, self.tv_change, collided)  # eq. (3) by default
+        terminated = live & (self.swept >= self.target)
+        truncated = live & (self.steps >= self.max_episode_steps) if self.max_episode_steps else np.zeros(n, bool)
+        reward[reset] = 0.0
+        obs, info = self._observe(gain, gain_max, collided, draws=draws)
+        return self._done(obs, reward, terminated, truncated, info)
+
+    def _steer(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """:meth:`step` under continuous steering: env by env with the single env's :func:`steered_pose`."""
+        n, cfg = self.num_envs, self.config
+        try:
+            act = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            act = np.zeros(0)
+        if act.shape != (n, 2) or not np.isfinite(act).all() or (np.abs(act) > 1.0).any():
+            raise ValueError(f"actions must be {n} pairs (forward, turn) of numbers in [-1, 1], got {actions!r}")
+        reset = self._autoreset
+        live = ~reset
+        for i in np.flatnonzero(reset):  # NEXT_STEP autoreset: this step resets them and ignores their actions
+            self._reset_env(i)
+        self.steps += live
+        draws = self._draws() if cfg.noisy else None
+        if cfg.reward_mode == "coverage_tv":
+            self.tv_change[:] = 0
+        moved = np.zeros(n, dtype=bool)
+        collided = np.zeros(n, dtype=bool)
+        gain_max = self.gain_max[self.heading]  # a reset env's
+        for i in np.flatnonzero(live):
+            z = (float(draws.z_len[i]), float(draws.z_ang[i])) if cfg.noisy_motion else (0.0, 0.0)
+            a = (float(act[i, 0]), float(act[i, 1]))
+            x, y, angle = float(self.x[i]), float(self.y[i]), float(self.angle[i])
+            pose = steered_pose(cfg, self.body, self.layout(i), x, y, angle, a, z)
+            self.angle[i], self.heading[i], collided[i], moved[i] = pose.angle, pose.heading, pose.collided, pose.moved
+            gain_max[i] = pose.gain_max
+            if pose.moved:
+                self.x[i], self.y[i], self.cell[i] = pose.x, pose.y, pose.cell
+        gain = np.zeros(n, dtype=np.int64)
+        idx = np.flatnonzero(moved)
+        if len(idx):
+            gain[idx] = self._sweep(idx, self.cell[idx])
+        reward = rewards.reward(cfg, gain, gain_max, self.area, self.tv_change, collided)
         terminated = live & (self.swept >= self.target)
         truncated = live & (self.steps >= self.max_episode_steps) if self.max_episode_steps else np.zeros(n, bool)
         reward[reset] = 0.0
@@ -500,7 +546,7 @@ class SweepFieldVectorEnv(VectorEnv):
         f = env.field
         f.use_layout(lay, int(self.layout_seed[i]))
         f.state = self.state[i]
-        f.cell[0], f.heading[0] = int(self.cell[i]), int(self.heading[i])
+        f.cell[0], f.heading[0], f.angle[0] = int(self.cell[i]), int(self.heading[i]), float(self.angle[i])
         f.x[0], f.y[0] = float(self.x[i]), float(self.y[i])
         f.swept, f.noise_seed, f.t = int(self.swept[i]), int(self.noise_seed[i]), int(self.steps[i])
         env.layout, env.np_random, env.lower_bound_steps, env._started = lay, self._rngs[i], int(self.lower[i]), True
@@ -655,8 +701,14 @@ class SweepFieldVectorEnv(VectorEnv):
             raw = draws.raw if draws is not None else self._no_draws[: len(envs)]
             return kernels.observe(self.tables, envs, self.heading, self.cell, self.observing, raw)
         heading = self.heading[idx]
-        ks = self._sensor_steps(idx)
-        d = sensors.distance(ks, self.dir_scale[heading], self.body.sensor_offset)
+        if cfg.continuous:  # env by env, with the single env's steered_readings
+            ks = np.zeros((len(envs), 3), dtype=np.int64)
+            body, x, y, angle = self.body, self.x.tolist(), self.y.tolist(), self.angle.tolist()
+            d = [steered_readings(cfg, self.layout(i), body, x[i], y[i], angle[i]) for i in envs]
+            d = np.array(d).reshape(len(envs), 3)
+        else:
+            ks = self._sensor_steps(idx)
+            d = sensors.distance(ks, self.dir_scale[heading], self.body.sensor_offset)
         if cfg.sensor_noise:
             d += cfg.sensor_noise * draws.sensor  # the single env's d + std * z, element for element
         rd = (d < cfg.close_range).astype(np.int64) + (d < cfg.far_range)
@@ -704,6 +756,8 @@ class SweepFieldVectorEnv(VectorEnv):
             "layout_seed": self.layout_seed[idx].copy(),
             "layout_family": self.family[idx],
         }
+        if cfg.continuous:
+            values["angle"] = self.angle[idx].copy()
         # Gymnasium's vector infos: every key with its "_key" mask of the envs that have it (all of them here).
         every = self._all[:n]
         info: dict[str, Any] = {}
@@ -711,7 +765,8 @@ class SweepFieldVectorEnv(VectorEnv):
             info[key], info[f"_{key}"] = value, every
         if cfg.obs_mode == "discrete":
             return r.code, info
-        feats = observations.features(r.distances, r.front_swept, r.misread, heading, r.alpha, cfg.far_range)
+        angle = self.angle[idx] if cfg.continuous else None
+        feats = observations.features(r.distances, r.front_swept, r.misread, heading, r.alpha, cfg.far_range, angle)
         if cfg.obs_mode == "features":
             return feats, info
         return {"maps": self._maps(r, idx), "features": feats}, info
@@ -731,7 +786,10 @@ class SweepFieldVectorEnv(VectorEnv):
             kernels.ego_sense(self.tables, envs, cells, heading, steps, self.body, band, self.blocked_bits)
             maps = kernels.ego_crops(self.tables, envs, cells, heading)
         else:
-            if cfg.sensor_noise or cfg.sensor_model != "band":  # env by env (EgoMaps.sense_reading)
+            if cfg.continuous:  # env by env (EgoMaps.sense_steered)
+                for j, i in enumerate(envs):
+                    self.egos[i].sense_steered(float(self.x[i]), float(self.y[i]), float(self.angle[i]), d[j])
+            elif cfg.sensor_noise or cfg.sensor_model != "band":  # env by env (EgoMaps.sense_reading)
                 for j, i in enumerate(envs):
                     steps = tuple(int(k) for k in ks[j])  # the noise-free steps read above
                     self.egos[i].sense_reading(int(cells[j]), int(heading[j]), steps, d[j])
@@ -747,10 +805,11 @@ class SweepFieldVectorEnv(VectorEnv):
 
 
 def _numpy_only(cfg: Any) -> str:
-    """What of ``cfg`` only the NumPy path runs ('' if nothing): the kernels read no neighbours of swept cells."""
+    """What of ``cfg`` only the NumPy path runs ('' if nothing): the kernels neither read the total variation of
+    swept cells' neighbours nor walk steered segments."""
     if cfg.reward_mode == "coverage_tv":
         return "reward_mode='coverage_tv'"
-    return "ego_channels with 'frontier'" if "frontier" in cfg.ego_channels else ""
+    return "action_mode='continuous'" if cfg.continuous else ""
 
 
 def _front_share(sweepable: np.ndarray, unswept: np.ndarray, blocked: np.ndarray) -> np.ndarray:

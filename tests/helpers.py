@@ -20,15 +20,16 @@ def step_alike(
     action_seed: int,
     copy_at: int | None = None,
     check: Callable[[tuple], None] | None = None,
+    sample: Callable[[np.random.Generator, int], np.ndarray] | None = None,
 ) -> tuple[int, int]:
-    """Reset both vector envs with seed 0 and step them with the same random actions (probabilities ``p``),
-    asserting equal results at every step; ``native`` is replaced by a pickled copy after step ``copy_at``, and
-    ``check`` sees each of its steps. Returns (episodes terminated, episodes ended)."""
+    """Reset both vector envs with seed 0 and step them with the same random actions (probabilities ``p``, or
+    ``sample(rng, num_envs)``), asserting equal results at every step; ``native`` is replaced by a pickled copy
+    after step ``copy_at``, and ``check`` sees each of its steps. Returns (episodes terminated, episodes ended)."""
     assert data_equivalence(sync.reset(seed=0), native.reset(seed=0), exact=True)
     rng = np.random.default_rng(action_seed)
     terminated = ended = 0
     for t in range(steps):
-        a = rng.choice(3, size=sync.num_envs, p=p)
+        a = rng.choice(3, size=sync.num_envs, p=p) if sample is None else sample(rng, sync.num_envs)
         out, out2 = sync.step(a), native.step(a)
         assert data_equivalence(out, out2, exact=True), t
         if check is not None:

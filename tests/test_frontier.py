@@ -72,6 +72,4 @@ def test_frontier_keywords_are_checked():
         SweepConfig(obs_mode="egocentric", ego_channels=("frontier",))
     with pytest.raises(ValueError, match="are channels of obs_mode='egocentric'"):
         SweepConfig(ego_channels=FRONTIER)
-    with pytest.raises(ValueError, match="backend='numba' cannot run ego_channels with 'frontier'"):
-        gym.make_vec("SweepField-v0", num_envs=2, backend="numba", obs_mode="egocentric", ego_channels=FRONTIER)
     assert len(EGO_SCALES) == 3

@@ -11,6 +11,9 @@ from sweep_env.vector import SweepFieldVectorEnv
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba (the fast extra) is not installed")
 
 
+FRONTIER = ("swept", "obstacle", "unknown", "frontier")
+
+
 def _trajectory(backend: str, steps: int = 300, **kwargs):
     envs = SweepFieldVectorEnv(6, backend=backend, **kwargs)
     out = [envs.reset(seed=3)]
@@ -32,7 +35,13 @@ def _same(a, b) -> None:
     else:
         a, b = np.asarray(a), np.asarray(b)
         assert a.dtype == b.dtype and a.shape == b.shape
-        assert np.array_equal(a, b), (a, b)
+        if a.dtype == object:  # final observations: one per env (a dict in the egocentric mode), or None
+            for x, y in zip(a.ravel(), b.ravel(), strict=True):
+                assert (x is None) == (y is None)
+                if x is not None:
+                    _same(x, y)
+        else:
+            assert np.array_equal(a, b), (a, b)
 
 
 CASES = {
@@ -42,6 +51,21 @@ CASES = {
     "egocentric, sensor noise and misreads": {"obs_mode": "egocentric", "sensor_noise": 4.0, "swept_flip_prob": 0.3},
     "egocentric, ray sensors, motion noise": {"obs_mode": "egocentric", "sensor_model": "ray", "motion_noise": 1.0},
     "egocentric, rooms, new layouts": {"obs_mode": "egocentric", "layout_family": "rooms", "max_episode_steps": 90},
+    "egocentric, frontier, autoresets": {"obs_mode": "egocentric", "ego_channels": FRONTIER, "max_episode_steps": 110},
+    "egocentric, frontier, noise and misreads": {
+        "obs_mode": "egocentric",
+        "ego_channels": FRONTIER,
+        "sensor_noise": 4.0,
+        "swept_flip_prob": 0.3,
+        "motion_noise": 1.0,
+    },
+    "egocentric, frontier, ray sensors, same-step autoreset": {
+        "obs_mode": "egocentric",
+        "ego_channels": FRONTIER,
+        "sensor_model": "ray",
+        "max_episode_steps": 100,
+        "autoreset_mode": "SameStep",
+    },
     "noise in every mode": {"motion_noise": 1.0, "sensor_noise": 3.0, "swept_flip_prob": 0.2},
     "rooms, same-step autoreset": {"layout_family": "rooms", "max_episode_steps": 100, "autoreset_mode": "SameStep"},
     "a large field": {"field_size": 800, "max_episode_steps": 200},

@@ -249,9 +249,9 @@ class LoadedModel(Agent):
     """A saved Stable-Baselines3 model (a ``.zip``), ready to act; nothing to learn."""
 
     def __init__(self, path: Path) -> None:
-        from stable_baselines3 import DQN, PPO
+        from stable_baselines3 import DQN, PPO, SAC
 
-        for cls in (PPO, DQN):
+        for cls in (PPO, DQN, SAC):
             try:
                 self.model = cls.load(path, device="cpu")
                 break

@@ -19,7 +19,7 @@ class AgentEntry:
     * ``planner``: an on-line coverage planner (``target`` its class), which also sees the robot's pose
       (:class:`baselines.planners.PoseObservation`) and is built with the robot's hardware (radius, step,
       sensor ranges) from the env's configuration;
-    * ``sb3``: a Stable-Baselines3 algorithm (``target`` is 'dqn' or 'ppo'), trained on the
+    * ``sb3``: a Stable-Baselines3 algorithm (``target`` is 'dqn', 'ppo', 'ppo_egocentric' or 'sac'), trained on the
       step budget of the LCRS run of the same trial;
     * ``vector``: :class:`baselines.ppo_vector.PPOVector` on the native vector env (``target`` is its
       ``obs_mode``), on the same budget.
@@ -120,6 +120,13 @@ REGISTRY: dict[str, AgentEntry] = {
         ),
         AgentEntry("ppo", "sb3", "ppo", "Stable-Baselines3 PPO"),
         AgentEntry("ppo_egocentric", "sb3", "ppo_egocentric", "SB3 PPO, MultiInputPolicy on obs_mode='egocentric'"),
+        AgentEntry(
+            "sac",
+            "sb3",
+            "sac",
+            "Stable-Baselines3 SAC, continuous steering (action_mode='continuous', obs_mode='features')",
+            env={"action_mode": "continuous"},
+        ),
         AgentEntry("ppo_vector", "vector", "features", "CleanRL-style PPO on the vector env, obs_mode='features'"),
         AgentEntry(
             "ppo_vector_egocentric",
