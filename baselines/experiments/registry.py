@@ -125,7 +125,7 @@ REGISTRY: dict[str, AgentEntry] = {
             "sb3",
             "sac",
             "Stable-Baselines3 SAC, continuous steering (action_mode='continuous', obs_mode='features')",
-            env={"action_mode": "continuous"},
+            env={"action_mode": "continuous", "obs_mode": "features"},
         ),
         AgentEntry("ppo_vector", "vector", "features", "CleanRL-style PPO on the vector env, obs_mode='features'"),
         AgentEntry(
