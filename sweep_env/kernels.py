@@ -514,43 +514,63 @@ def _ego_sense(
     blocked: np.ndarray,
 ) -> None:
     """EgoMaps.sense for env envs[j] at cells[j] facing headings[j], its three readings steps[j] (cell steps):
-    free cells along each sensor's band (or centre line) up to the reading, and the obstacle cells it meets."""
-    h, w = t.nrows, t.stride
-    fp = t.footprint
-    for j in range(envs.shape[0]):
-        i, c = envs[j], cells[j]
-        row, col = c // w, c % w
+    free cells along each sensor's band (or centre line) up to the reading, and the obstacle cells it meets.
+    The envs in parallel: each writes only its own map and counts, so the order does not matter."""
+    for j in numba_prange(envs.shape[0]):
         for q in range(3):
             d = dirs[headings[j], q]
-            k = steps[j, q]
-            room = 1 << 30
-            if dx[d] > 0:
-                room = min(room, w - 1 - margin - col)
-            elif dx[d] < 0:
-                room = min(room, col - margin)
-            if dy[d] > 0:
-                room = min(room, h - 1 - margin - row)
-            elif dy[d] < 0:
-                room = min(room, row - margin)
-            free_to = min(k - 1, depth[d], room)
-            seen = k <= min(depth[d] + 1, room)
-            if band_model:
-                n_free = upto[d, free_to if free_to >= 0 else upto.shape[1] + free_to]  # Python's index -1
-                for m in range(n_free):
-                    if _ego_mark(t, i, c + bands[d, m], 1) and t.has_frontier:  # it may be a frontier cell now
-                        _frontier_at(t, i, c + bands[d, m])
-                if seen:
-                    at = c + k * dstep[d]
-                    for f in fp:
-                        if _bit(blocked, t.slot[i], at + f):
-                            _ego_mark(t, i, at + f, 2)
-            else:
-                for m in range(1, free_to + 1):
-                    if _ego_mark(t, i, c + m * dstep[d], 1) and t.has_frontier:
-                        _frontier_at(t, i, c + m * dstep[d])
-                at = c + k * dstep[d]
-                if seen and _bit(blocked, t.slot[i], at):
-                    _ego_mark(t, i, at, 2)
+            _ego_sense_one(
+                t, envs[j], cells[j], d, steps[j, q], bands, upto, depth, dstep, dx, dy, band_model, margin, blocked
+            )
+
+
+def _ego_sense_one(
+    t: Tables,
+    i: int,
+    c: int,
+    d: int,
+    k: int,
+    bands: np.ndarray,
+    upto: np.ndarray,
+    depth: np.ndarray,
+    dstep: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    band_model: bool,
+    margin: int,
+    blocked: np.ndarray,
+) -> None:
+    """One sensor of env i at cell c, looking along d, that read k cell steps (:func:`_ego_sense`)."""
+    h, w = t.nrows, t.stride
+    row, col = c // w, c % w
+    room = 1 << 30
+    if dx[d] > 0:
+        room = min(room, w - 1 - margin - col)
+    elif dx[d] < 0:
+        room = min(room, col - margin)
+    if dy[d] > 0:
+        room = min(room, h - 1 - margin - row)
+    elif dy[d] < 0:
+        room = min(room, row - margin)
+    free_to = min(k - 1, depth[d], room)
+    seen = k <= min(depth[d] + 1, room)
+    if band_model:
+        n_free = upto[d, free_to if free_to >= 0 else upto.shape[1] + free_to]  # Python's index -1
+        for m in range(n_free):
+            if _ego_mark(t, i, c + bands[d, m], 1) and t.has_frontier:  # it may be a frontier cell now
+                _frontier_at(t, i, c + bands[d, m])
+        if seen:
+            at = c + k * dstep[d]
+            for f in t.footprint:
+                if _bit(blocked, t.slot[i], at + f):
+                    _ego_mark(t, i, at + f, 2)
+    else:
+        for m in range(1, free_to + 1):
+            if _ego_mark(t, i, c + m * dstep[d], 1) and t.has_frontier:
+                _frontier_at(t, i, c + m * dstep[d])
+        at = c + k * dstep[d]
+        if seen and _bit(blocked, t.slot[i], at):
+            _ego_mark(t, i, at, 2)
 
 
 def _ego_crops(
@@ -665,7 +685,8 @@ if numba is not None:
     )
     _observe, _step = _jit(_observe), _jit(_step)
     _forward_noisy, _deviates, _destinations = _jit(_forward_noisy), _jit(_deviates), _jit(_destinations)
-    _ego_sense = _jit(_ego_sense)
+    _ego_sense_one = _jit(_ego_sense_one)
+    _ego_sense = numba.njit(cache=True, nogil=True, parallel=True)(_ego_sense)
     _ego_crops = numba.njit(cache=True, nogil=True, parallel=True)(_ego_crops)
 
 
