@@ -115,6 +115,11 @@ class PPOVectorConfig:
             raise ValueError(f"anneal_lr must be a bool, got {self.anneal_lr!r}")
         if "obs_mode" in self.env_kwargs and self.env_kwargs["obs_mode"] != self.obs_mode:
             raise ValueError(f"env_kwargs['obs_mode'] must match obs_mode={self.obs_mode!r} (or be left out)")
+        if self.env_kwargs.get("action_mode", "discrete") != "discrete":
+            raise ValueError(
+                "env_kwargs['action_mode'] must be 'discrete' (or be left out): PPOVector's policy is categorical "
+                "over Discrete(3); for action_mode='continuous' use a continuous-action learner such as sac"
+            )
         mode = self.env_kwargs.get("autoreset_mode", AutoresetMode.NEXT_STEP)
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.NEXT_STEP.value):
             raise ValueError(

@@ -300,8 +300,9 @@ class Player:
         return p(obs)
 
     def _keywords(self, kwargs: dict[str, Any]) -> dict[str, Any]:
-        mode = getattr(self.policy, "obs_mode", None)
-        return kwargs if mode is None else {**kwargs, "obs_mode": mode}
+        """``kwargs`` with the ``obs_mode`` and ``action_mode`` the policy names, if it names them."""
+        named = {k: getattr(self.policy, k, None) for k in ("obs_mode", "action_mode")}
+        return {**kwargs, **{k: v for k, v in named.items() if v is not None}}
 
     def make_env(self, **kwargs: Any) -> gym.Env:
         """SweepField-v0 with ``kwargs`` as the policy sees it."""
@@ -324,8 +325,10 @@ def _batch(obs: Any) -> Any:
     return {k: np.asarray(v)[None] for k, v in obs.items()} if isinstance(obs, dict) else np.asarray(obs)[None]
 
 
-def _one(actions: Any) -> int:
-    return int(np.asarray(actions).reshape(-1)[0])
+def _one(actions: Any) -> Any:
+    """The first action of a batch: an int, or under continuous steering a (forward, turn) row."""
+    a = np.asarray(actions)
+    return int(a.reshape(-1)[0]) if a.ndim <= 1 else a[0]
 
 
 def resolve(policy: Any, seed: int = 0) -> tuple[Callable[[int], Player], str]:
@@ -598,14 +601,16 @@ def _run_batched(
         obs, info = envs.reset(seed=seeds, options={"layout_seed": [ls for ls, _ in chunk]})
         trackers = [EpisodeTracker(_info(info, i), at_steps=_lower_bounds(_info(info, i))) for i in range(k)]
         done: dict[int, EpisodeResult] = {}
+        steering = isinstance(envs.single_action_space, gym.spaces.Box)  # (forward, turn) per env
         while len(done) < k:
-            actions = np.asarray(player.policy.act_batch(obs)).reshape(k)
+            actions = np.asarray(player.policy.act_batch(obs))
+            actions = actions.reshape(k, -1) if steering else actions.reshape(k)
             obs, reward, term, trunc, info = envs.step(actions)
             for i in range(k):
                 if i in done:
                     continue
                 one = _info(info, i)
-                trackers[i].step(int(actions[i]), float(reward[i]), one)
+                trackers[i].step(actions[i] if steering else int(actions[i]), float(reward[i]), one)
                 if term[i] or trunc[i]:
                     done[i] = trackers[i].result(bool(term[i]), bool(trunc[i]), one)
         envs.close()

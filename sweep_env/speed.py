@@ -10,7 +10,11 @@ import numpy as np
 
 def random_steps_per_second(env: gym.Env, n_steps: int, seed: int = 0) -> float:
     """Steps/s of ``n_steps`` uniform-random actions in ``env``, resetting at each episode's end."""
-    actions = np.random.default_rng(seed).integers(0, env.action_space.n, size=n_steps).tolist()
+    space = env.action_space
+    if isinstance(space, gym.spaces.Discrete):
+        actions = np.random.default_rng(seed).integers(0, space.n, size=n_steps).tolist()
+    else:  # continuous steering: uniform in the box
+        actions = list(np.random.default_rng(seed).uniform(space.low, space.high, (n_steps, *space.shape)))
     env.reset(seed=seed)
     t0 = time.perf_counter()
     for a in actions:

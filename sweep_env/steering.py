@@ -5,8 +5,8 @@ per lattice heading. With continuous steering the heading is a real angle, so th
 the segment itself, cell by cell (a grid traversal, Amanatides and Woo 1987):
 
 * **Moves** (the move rule of docs/paper-notes.md): a move is blocked exactly when some cell that the centre
-  passes through on its way, or ends in, is not one where the body fits (``Layout.reach``). Every lattice move
-  obeys the same rule at its lattice cell steps.
+  passes through on its way, or ends in, is not one where the body fits (``Layout.reach``); through a cell
+  corner it passes into the diagonal cell. Every lattice move obeys the same rule at its lattice cell steps.
 * **Band readings**: the distance the centre travels along the sensor's direction before it enters a cell
   where the body would not fit. **Ray readings**: the distance before the centre line enters an obstacle
   cell, less the radius (from the robot's edge).
@@ -49,7 +49,8 @@ def steering_action(action: Any) -> tuple[float, float]:
 
 def turned(angle: float, turn: float, max_turn: float) -> float:
     """The heading after a turn of ``turn`` (in [-1, 1]) times ``max_turn`` degrees, in [0, 360)."""
-    return (angle + turn * max_turn) % 360.0
+    a = (angle + turn * max_turn) % 360.0
+    return a if a < 360.0 else 0.0  # a tiny negative angle rounds to 360.0
 
 
 def distance_of(forward: float, step_length: int) -> float:
@@ -64,9 +65,14 @@ def lattice_heading(angle: float) -> int:
     return math.floor(angle / 45.0 + 0.5) % 8
 
 
+TIE = 1e-9
+"""Entries into a column and a row closer than this (px along the segment) are one entry through the corner."""
+
+
 def cells_along(x: float, y: float, dx: float, dy: float, length: float) -> Iterator[tuple[int, int, float]]:
     """The cells (col, row, t) that the segment from (x, y) along the unit vector (dx, dy) enters, in order, ``t``
-    its length at the entry, up to ``length`` (the start cell is not included)."""
+    its length at the entry, up to ``length`` (the start cell is not included). A segment through a cell corner
+    goes into the diagonal cell; the two cells it only touches at that point are not entered."""
     col, row = math.floor(x), math.floor(y)
     inf = math.inf
     step_c = 1 if dx > 0 else -1
@@ -76,7 +82,13 @@ def cells_along(x: float, y: float, dx: float, dy: float, length: float) -> Iter
     delta_c = 1.0 / abs(dx) if dx != 0.0 else inf
     delta_r = 1.0 / abs(dy) if dy != 0.0 else inf
     while True:
-        if next_c < next_r:
+        if abs(next_c - next_r) <= TIE:  # through a corner: into the diagonal cell, as a lattice diagonal step
+            t = next_c if next_c > next_r else next_r
+            col += step_c
+            row += step_r
+            next_c += delta_c
+            next_r += delta_r
+        elif next_c < next_r:
             t = next_c
             col += step_c
             next_c += delta_c

@@ -246,6 +246,15 @@ class SweepFieldVectorEnv(VectorEnv):
         """Env i's layout (the pinned one, or its layout seed's from the process's layout cache)."""
         return self.pinned or seeded_layout(self.config, int(self.layout_seed[i]))
 
+    def _steered_layout(self, i: int) -> Layout:
+        """Env i's layout for continuous steering, which walks it every step: held per env (not looked up in the
+        layout cache, which may be smaller than the number of envs; not pickled)."""
+        held = self.__dict__.setdefault("_held", {})
+        seed = int(self.layout_seed[i])
+        if i not in held or held[i][0] != seed:
+            held[i] = (seed, self.layout(i))
+        return held[i][1]
+
     @property
     def layouts(self) -> list[Layout]:
         """Every env's layout (:meth:`layout`); the env itself keeps only their tables, in its slots."""
@@ -433,7 +442,7 @@ class SweepFieldVectorEnv(VectorEnv):
             z = (float(draws.z_len[i]), float(draws.z_ang[i])) if cfg.noisy_motion else (0.0, 0.0)
             a = (float(act[i, 0]), float(act[i, 1]))
             x, y, angle = float(self.x[i]), float(self.y[i]), float(self.angle[i])
-            pose = steered_pose(cfg, self.body, self.layout(i), x, y, angle, a, z)
+            pose = steered_pose(cfg, self.body, self._steered_layout(i), x, y, angle, a, z)
             self.angle[i], self.heading[i], collided[i], moved[i] = pose.angle, pose.heading, pose.collided, pose.moved
             gain_max[i] = pose.gain_max
             if pose.moved:
@@ -704,7 +713,7 @@ class SweepFieldVectorEnv(VectorEnv):
         if cfg.continuous:  # env by env, with the single env's steered_readings
             ks = np.zeros((len(envs), 3), dtype=np.int64)
             body, x, y, angle = self.body, self.x.tolist(), self.y.tolist(), self.angle.tolist()
-            d = [steered_readings(cfg, self.layout(i), body, x[i], y[i], angle[i]) for i in envs]
+            d = [steered_readings(cfg, self._steered_layout(i), body, x[i], y[i], angle[i]) for i in envs]
             d = np.array(d).reshape(len(envs), 3)
         else:
             ks = self._sensor_steps(idx)

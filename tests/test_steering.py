@@ -52,7 +52,7 @@ def test_readings_by_hand_for_rays_and_bands():
     band = _open_env(sensor_model="band")
     _, _, _, _, info = band.step([-1.0, 0.0])
     assert info["distances"].tolist() == [39.5, 40.5, 39.5]
-    # Far readings read far_range: from a corner-facing pose at 45 degrees the readings are still exact.
+    # Readings beyond far_range read far_range: with a 30 px far range nothing is that near.
     ray2 = _open_env(sensor_model="ray", far_range=30.0, close_range=10.0)
     obs, _, _, _, info = ray2.step([-1.0, 0.0])
     assert info["distances"].tolist() == [30.0, 30.0, 30.0] and obs[:3].tolist() == [1.0, 1.0, 1.0]
@@ -70,30 +70,48 @@ def test_a_move_into_the_wall_is_blocked_and_leaves_the_robot_in_place():
     assert not info["collided"] and f.x[0] == 88.5
 
 
-def test_the_move_rule_against_a_dense_walk():
-    # A move is blocked exactly when some cell the centre passes through does not fit the body: checked against
-    # 400 points along each segment, on random layouts with obstacles.
+def _crossed(x0: float, y0: float, x1: float, y1: float) -> set[tuple[int, int]]:
+    """The cells (col, row) whose square the segment crosses for more than 1e-7 px, by clipping it to each square
+    of its bounding box (Liang-Barsky): the move rule's cells, computed another way."""
+    length = math.hypot(x1 - x0, y1 - y0)
+    out = set()
+    for col in range(math.floor(min(x0, x1)) - 1, math.floor(max(x0, x1)) + 2):
+        for row in range(math.floor(min(y0, y1)) - 1, math.floor(max(y0, y1)) + 2):
+            lo, hi = 0.0, 1.0
+            for p, q0, a, b in ((x1 - x0, x0, col, col + 1), (y1 - y0, y0, row, row + 1)):
+                if p == 0.0:
+                    if not a <= q0 <= b:
+                        lo, hi = 1.0, 0.0
+                    continue
+                t0, t1 = sorted(((a - q0) / p, (b - q0) / p))
+                lo, hi = max(lo, t0), min(hi, t1)
+            if (hi - lo) * length > 1e-7:
+                out.add((col, row))
+    return out
+
+
+def test_the_move_rule_against_clipping():
+    # A move is blocked exactly when a cell its centre crosses does not fit the body, on random layouts with
+    # obstacles; half the actions exact -1 or 1 (SAC's squashed actions often are), so diagonals from cell
+    # centres through cell corners are tried too.
     env = gym.make("SweepField-v0", **SMALL, **CONT).unwrapped
     rng = np.random.default_rng(3)
     blocked_seen = free_seen = 0
     for ep in range(4):
         env.reset(seed=ep)
         f, lay = env.field, env.layout
-        reach = lay.reach
         for _ in range(150):
             a = rng.uniform(-1, 1, 2)
+            exact = rng.random(2) < 0.5
+            a[exact] = rng.choice([-1.0, 1.0], size=int(exact.sum()))
             x, y = f.x[0], f.y[0]
             angle = steering.turned(f.angle[0], a[1], 45.0)
             d = steering.distance_of(a[0], 10)
-            nx, ny = x + d * math.cos(math.radians(angle)), y - d * math.sin(math.radians(angle))
-            ts = np.linspace(0.0, 1.0, 401)
-            px, py = x + ts * (nx - x), y + ts * (ny - y)
-            ok = reach[np.floor(py).astype(int) + lay.pad, np.floor(px).astype(int) + lay.pad].all()
+            nx, ny = x + d * math.cos(angle * steering.RAD), y - d * math.sin(angle * steering.RAD)
+            cells = _crossed(x, y, nx, ny) if d > 0 else set()
+            fits = all(lay.reach[r + lay.pad, c + lay.pad] for c, r in cells)
             _, _, _, _, info = env.step(a)
-            if d > 0 and not ok:  # a sampled point outside: the grid walk must have found it too
-                assert info["collided"]
-            if not info["collided"]:
-                assert reach[math.floor(f.y[0]) + lay.pad, math.floor(f.x[0]) + lay.pad]
+            assert info["collided"] == (not fits), (x, y, angle, d)
             blocked_seen += info["collided"]
             free_seen += not info["collided"]
     assert blocked_seen > 20 and free_seen > 200
@@ -102,6 +120,9 @@ def test_the_move_rule_against_a_dense_walk():
 def test_cells_along_enters_every_cell_a_segment_crosses():
     cells = [(c, r) for c, r, _ in steering.cells_along(0.5, 0.5, 1.0, 0.0, 3.0)]
     assert cells == [(1, 0), (2, 0), (3, 0)]
+    # Through a corner at 45 degrees from a cell centre: the diagonal cells only, as the lattice diagonal moves.
+    up = list(steering.cells_along(0.5, 0.5, math.cos(math.pi / 4), -math.sin(math.pi / 4), 3.0))
+    assert [(c, r) for c, r, _ in up] == [(1, -1), (2, -2)]
     # From (0.25, 0.5) down and right at 45 degrees: row 1 after 0.5 / sqrt(0.5) px, column 1 after 0.75 / sqrt(0.5);
     # row 2 would take 1.5 / sqrt(0.5) > 1.5.
     u = math.sqrt(0.5)
@@ -130,6 +151,10 @@ def test_bad_keywords_and_actions_name_what_is_wrong():
         vec.step(np.zeros(2))
     with pytest.raises(ValueError, match="backend='numba' cannot run action_mode='continuous'"):
         gym.make_vec("SweepField-v0", num_envs=2, backend="numba", **CONT)
+    from baselines.ppo_vector import PPOVectorConfig
+
+    with pytest.raises(ValueError, match=r"env_kwargs\['action_mode'\] must be 'discrete'"):
+        PPOVectorConfig(obs_mode="features", env_kwargs={"action_mode": "continuous"})
     pytest.importorskip("pettingzoo")
     with pytest.raises(ValueError, match="action_mode='continuous' steers one robot"):
         sweep_env.parallel_env(2, **CONT)
@@ -158,7 +183,15 @@ def test_egocentric_maps_mark_what_the_rays_saw():
     assert obs["maps"].shape == (9, 36, 36)
 
 
-SAMPLE = {"sample": lambda rng, n: rng.uniform(-1, 1, (n, 2)).astype(np.float32)}
+def _steering_actions(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Uniform (forward, turn) pairs, a third of the numbers exactly -1 or 1."""
+    a = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+    exact = rng.random((n, 2)) < 1 / 3
+    a[exact] = rng.choice([-1.0, 1.0], size=int(exact.sum()))
+    return a
+
+
+SAMPLE = {"sample": _steering_actions}
 
 
 @pytest.mark.parametrize(
@@ -169,12 +202,15 @@ SAMPLE = {"sample": lambda rng, n: rng.uniform(-1, 1, (n, 2)).astype(np.float32)
         {"obs_mode": "egocentric", "sensor_model": "ray", "sensor_noise": 2.0},
         {"obs_mode": "egocentric", "ego_channels": ("swept", "obstacle", "unknown", "frontier"), "max_turn": 90.0},
         {"obs_mode": "features", "reward_mode": "coverage_tv", "collision_penalty": 0.5},
+        {"obs_mode": "egocentric", "autoreset_mode": gym.vector.AutoresetMode.SAME_STEP, "motion_noise": 1.0},
     ],
 )
 def test_the_vector_env_steers_as_single_envs_do(extra):
     kwargs = {**SMALL, "action_mode": "continuous", "coverage_goal": 0.3, **extra}
-    sync = gym.make_vec("SweepField-v0", num_envs=3, vectorization_mode="sync", **kwargs)
-    native = gym.make_vec("SweepField-v0", num_envs=3, **kwargs)
+    mode = kwargs.pop("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
+    vector_kwargs = {"autoreset_mode": mode}
+    sync = gym.make_vec("SweepField-v0", 3, vectorization_mode="sync", vector_kwargs=vector_kwargs, **kwargs)
+    native = gym.make_vec("SweepField-v0", num_envs=3, autoreset_mode=mode, **kwargs)
     _, ends = step_alike(sync, native, 350, (0, 0, 0), action_seed=2, copy_at=100, **SAMPLE)
     assert ends >= 2  # across autoresets
 
@@ -240,3 +276,27 @@ def test_frames_draw_the_real_heading():
     a = math.radians(30.0)
     x, y = 50.5 + 8 * math.cos(a), 50.5 - 8 * math.sin(a)  # 8 px along the heading line, inside the body
     assert tuple(frame[math.floor(y) + BORDER, math.floor(x) + BORDER]) == COLORS["heading"]  # BORDER px of wall
+
+
+def test_the_benchmark_scores_a_steering_policy_and_a_saved_sac_model(tmp_path):
+    # One held-out rects layout each: an outside policy that names its action_mode and acts on batches (the native
+    # vector env), and a saved SB3 SAC model (a box action space: scored on continuous steering).
+    from stable_baselines3 import SAC
+
+    from baselines.sb3 import HYPERPARAMS
+    from sweep_env.benchmark import evaluate
+
+    class Arc:
+        action_mode, obs_mode = "continuous", "features"
+
+        def act_batch(self, obs):
+            return np.tile(np.array([1.0, 0.3], np.float32), (len(obs), 1))
+
+    arc = evaluate(Arc(), suite="heldout-v1", families=["rects"], limit=1, num_envs=1, seed=0)
+    assert len(arc.episodes) == 1 and arc.episodes[0]["lower_bound"] > 0
+    env = gym.make("SweepField-Small-v0", action_mode="continuous", obs_mode="features")
+    model = SAC("MlpPolicy", env, seed=0, device="cpu", **{**HYPERPARAMS["sac"], "learning_starts": 50})
+    model.learn(100)
+    model.save(tmp_path / "sac.zip")
+    saved = evaluate(str(tmp_path / "sac.zip"), suite="heldout-v1", families=["rects"], limit=1, seed=0)
+    assert saved.episodes[0]["completed"] and saved.episodes[0]["t80"] > saved.episodes[0]["lower_bound"]

@@ -258,7 +258,7 @@ class LoadedModel(Agent):
             except Exception:  # noqa: BLE001 - SB3 raises many kinds for a file of another algorithm
                 continue
         else:
-            raise ValueError(f"{path} is not a Stable-Baselines3 PPO or DQN model this version can load")
+            raise ValueError(f"{path} is not a Stable-Baselines3 PPO, DQN or SAC model this version can load")
         self.name, self.description = path.stem, f"Stable-Baselines3 {type(self.model).__name__} from {path.name}"
         self.steps_trained = int(self.model.num_timesteps)
         self.policy = None
@@ -266,7 +266,8 @@ class LoadedModel(Agent):
         self.obs_mode = "egocentric" if isinstance(space, gym.spaces.Dict) else "discrete"
         if isinstance(space, gym.spaces.Box):
             self.obs_mode = "features"
-        self.spec = entry("ppo")  # its env keywords: none
+        # its env keywords: none, or continuous steering for a model that acts in a box (SAC)
+        self.spec = entry("sac" if isinstance(self.model.action_space, gym.spaces.Box) else "ppo")
 
     def _build(self, env: gym.Env) -> None:
         pass  # the model is built
@@ -274,11 +275,11 @@ class LoadedModel(Agent):
     def begin_episode(self, obs: Any) -> None:
         pass
 
-    def act(self, obs: Any) -> int:
+    def act(self, obs: Any) -> Any:
         import numpy as np
 
         action, _ = self.model.predict(obs if isinstance(obs, dict) else np.asarray(obs), deterministic=False)
-        return int(action)
+        return int(action) if np.ndim(action) == 0 else np.asarray(action, dtype=np.float32)
 
     def observe(self, reward: float, next_obs: Any, terminated: bool, truncated: bool) -> None:
         pass
