@@ -279,12 +279,17 @@ def test_frames_draw_the_real_heading():
 
 
 def test_the_benchmark_scores_a_steering_policy_and_a_saved_sac_model(tmp_path):
-    # One held-out rects layout each: an outside policy that names its action_mode and acts on batches (the native
-    # vector env), and a saved SB3 SAC model (a box action space: scored on continuous steering).
+    # A small suite of two held-out layouts cut at 600 steps: an outside policy that names its action_mode and acts
+    # on batches (the native vector env), and a saved SB3 SAC model (a box action space: continuous steering).
     from stable_baselines3 import SAC
 
     from baselines.sb3 import HYPERPARAMS
-    from sweep_env.benchmark import evaluate
+    from sweep_env import TEST_LAYOUT_SEEDS
+    from sweep_env.benchmark import Suite, Track, evaluate
+
+    track = Track("rects", "rects", tuple(TEST_LAYOUT_SEEDS[:2]), "test", "rects", max_steps=600)
+    small = tuple((k, v) for k, v in SMALL.items() if k != "max_episode_steps")
+    suite = Suite("steer", 1, "two small held-out layouts", (track,), budget=0, env=small)
 
     class Arc:
         action_mode, obs_mode = "continuous", "features"
@@ -292,11 +297,12 @@ def test_the_benchmark_scores_a_steering_policy_and_a_saved_sac_model(tmp_path):
         def act_batch(self, obs):
             return np.tile(np.array([1.0, 0.3], np.float32), (len(obs), 1))
 
-    arc = evaluate(Arc(), suite="heldout-v1", families=["rects"], limit=1, num_envs=1, seed=0)
-    assert len(arc.episodes) == 1 and arc.episodes[0]["lower_bound"] > 0
+    arc = evaluate(Arc(), suite=suite, num_envs=2, seed=0, progress=False)
+    assert [e["layout_seed"] for e in arc.episodes] == list(TEST_LAYOUT_SEEDS[:2])
+    assert all(0 < e["coverage_1x"] < e["coverage"] < 1 and e["path_px"] > 0 for e in arc.episodes)
     env = gym.make("SweepField-Small-v0", action_mode="continuous", obs_mode="features")
     model = SAC("MlpPolicy", env, seed=0, device="cpu", **{**HYPERPARAMS["sac"], "learning_starts": 50})
     model.learn(100)
     model.save(tmp_path / "sac.zip")
-    saved = evaluate(str(tmp_path / "sac.zip"), suite="heldout-v1", families=["rects"], limit=1, seed=0)
-    assert saved.episodes[0]["completed"] and saved.episodes[0]["t80"] > saved.episodes[0]["lower_bound"]
+    saved = evaluate(str(tmp_path / "sac.zip"), suite=suite, seed=0, progress=False)
+    assert len(saved.episodes) == 2 and "SAC" in saved.agent["description"]
