@@ -193,7 +193,8 @@ class Body:
     * ``moves[h]``, ``move_flat[h]``, ``move_length[h]``: the noise-free forward move, ``move_cells[h]``
       lattice cell steps long (``step_length`` on the axes, the diagonal shift on the diagonals);
     * ``gain_max[h]``: Delta S_max of eq. (3) for that move, the cells it adds to the
-      footprint on fresh ground (190 on the axes, 193 on the diagonals for r = 10, step 10);
+      footprint on fresh ground (190 on the axes, 193 on the diagonals for r = 10, step 10),
+      ``crescents[h]`` those cells relative to the new centre;
     * ``front[h]``: the front field of S'_t relative to the current cell, and for the
       strip ``strip_upto[h][k]``, how many of its cells the first k cell steps cover.
     """
@@ -208,7 +209,9 @@ class Body:
         self.move_length = tuple(math.hypot(dx, dy) for dx, dy in self.moves)
         self.move_cells = tuple(max(abs(dx), abs(dy)) for dx, dy in self.moves)
         self.footprint = _relative(geometry.flat_offsets(geometry.disk_offsets(r), stride))
-        self.gain_max = tuple(len(geometry.crescent_offsets(r, m)) for m in self.moves)
+        # What each noise-free move adds to the footprint, relative to the new centre: Delta S_max's cells.
+        self.crescents = tuple(geometry.flat_offsets(geometry.crescent_offsets(r, m), stride) for m in self.moves)
+        self.gain_max = tuple(len(c) for c in self.crescents)
         self.scale = tuple(geometry.step_scale(h) for h in range(8))
         self.sensor_scales = tuple(tuple(self.scale[d] for d in sensors.directions(h)) for h in range(8))
         self.sensor_offset = float(r) if cfg.sensor_model == "ray" else 0.0  # ray: from the centre to the edge

@@ -1,11 +1,13 @@
-"""Compiled kernels for the vector env's noise-free hot loops (numba, the ``fast`` extra).
+"""Compiled kernels for the vector env's hot loops (numba, the ``fast`` extra).
 
-Two loops take most of a noise-free vector step, and NumPy pays for each with index arrays it builds and
-throws away: the forward moves (the blocked test, the move, sweeping the footprint) and the counts of swept
-and sweepable cells in every front field (S'_t of eq. 2). These kernels walk the same cells of the same flat
-arrays as the NumPy path and return the same integers; the floating-point work stays in NumPy (only the
-position's one addition per move is done here, the same IEEE addition), so either path gives the same
-trajectories bit for bit (``tests/test_kernels.py``).
+Two loops take most of a vector step, and NumPy pays for each with index arrays it builds and throws away:
+the forward moves (the blocked test, the move, sweeping the footprint) and the counts of swept and sweepable
+cells in every front field (S'_t of eq. 2). These kernels count and sweep the same cells and return the same
+integers, so either path gives the same trajectories bit for bit (``tests/test_kernels.py``). Two things make
+them fast: each env's unswept and working cells are also kept as bit planes (``Tables.planes``), so a front
+field's count is a popcount per row and a sweep visits only the set bits; and a noise-free move sweeps only
+the crescent it adds to the footprint (the footprint it leaves is swept already). The noise deviates and the
+position's one addition per move use the same IEEE operations as NumPy.
 
 Which path a vector env takes is its ``backend`` keyword (:func:`resolve`): ``"auto"`` (the default) takes the
 kernels when numba is installed, ``"numpy"`` never, ``"numba"`` insists. Compiled functions are cached on disk
@@ -16,7 +18,9 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 import warnings
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -68,8 +72,15 @@ class Tables(NamedTuple):
     """(n, 3, rows, columns) int32: the block counts at 4 px per cell (EgoBatch.blocks[4]); a dummy without."""
     blocks16: np.ndarray
     runs: np.ndarray
-    """(8, R, 2): per heading the front field's runs of row-contiguous cells (start offset, length): front_runs."""
+    """(8, R, 2): per heading the front field's runs of row-contiguous cells (start offset, length): cell_runs."""
     nruns: np.ndarray
+    planes: np.ndarray
+    """(n, words, 2) uint64: each env's bit planes (:func:`words`), word by word so that a cache line holds both:
+    [:, :, 0] its unswept cells (state 1), kept with ``flat_state``; [:, :, 1] its working cells (state 1 or 2)."""
+    sweep_runs: np.ndarray
+    """(9, R, 2): the runs a sweep marks (cell_runs): per heading the cells its noise-free move adds to the
+    footprint (Body.crescents, from the new cell), and in row 8 the whole footprint."""
+    sweep_nruns: np.ndarray
     frontier: np.ndarray = np.zeros((1, 1), dtype=np.int8)
     """(n, cells) int8: each env's frontier flags (EgoBatch.frontier), kept up to date as cells are swept and
     sensed, their counts in channel 3 of the blocks; a dummy without the frontier channel."""
@@ -113,6 +124,9 @@ class Moves(NamedTuple):
     reward: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
+    coverage: np.ndarray
+    """The swept share of the working area after the step (info["coverage"])."""
+    coverage_gain: np.ndarray
 
 
 def readings(n: int) -> Readings:
@@ -127,7 +141,21 @@ def readings(n: int) -> Readings:
     )
 
 
-AVAILABLE = numba is not None
+AVAILABLE = numba is not None and sys.byteorder == "little"  # the bit planes are read as little-endian words
+FOOTPRINT = 8
+"""The row of ``Tables.sweep_runs`` that holds the whole footprint."""
+RUN = 56
+"""The longest run of :func:`cell_runs`: from any bit of a word, two words hold it."""
+
+
+def words(bits: np.ndarray) -> np.ndarray:
+    """Boolean rows (rows, cells) as uint64 words of bits: cell c is bit c % 64 of word c // 64, and one spare
+    word ends each row, so that a run read from its last word stays in the row (``Tables.planes``)."""
+    rows = np.atleast_2d(np.asarray(bits, dtype=bool))
+    packed = np.packbits(rows, axis=1, bitorder="little")
+    out = np.zeros((rows.shape[0], rows.shape[1] // 64 + 2), dtype=np.uint64)
+    out.view(np.uint8)[:, : packed.shape[1]] = packed
+    return out
 
 
 def resolve(backend: str) -> bool:
@@ -173,30 +201,48 @@ def libm_agrees() -> bool:
     )
 
 
-def _sweep(t: Tables, envs: np.ndarray, cells: np.ndarray, gain: np.ndarray) -> None:
+def _sweep(tables: tuple, envs: np.ndarray, cells: np.ndarray, gain: np.ndarray) -> None:
     """Sweep the footprint of env envs[k] at its cell cells[k]; gain[k]: its cells that were unswept."""
+    t = Tables(*tables)
     for k in range(envs.shape[0]):
-        gain[k] = _sweep_one(t, envs[k], cells[k])
+        gain[k] = _sweep_one(t, envs[k], cells[k], FOOTPRINT)
 
 
-def _sweep_one(t: Tables, i: int, cell: int) -> int:
-    """Mark env i's footprint at ``cell`` swept (state 2); return its cells that were unswept (state 1). With
-    egocentric maps each of those is counted swept in its blocks and, if still unknown, marked free
-    (EgoMaps.swept)."""
+def _sweep_one(t: Tables, i: int, cell: int, row: int) -> int:
+    """Mark the cells of ``t.sweep_runs[row]`` at ``cell`` of env i swept (state 2): a noise-free move's
+    (``row`` its heading: the footprint before it is swept already, so only the crescent can gain) or the whole
+    footprint (``row`` FOOTPRINT). Returns the cells that were unswept (state 1), found as the set bits of the
+    unswept plane. With egocentric maps each of those is counted swept in its blocks and, if still unknown,
+    marked free (EgoMaps.swept)."""
+    # Every helper taking the Tables binds the members it reads before any branch: a member read inside a
+    # branch makes numba count references to every array of the tuple there (about 0.2 us per call).
+    state, runs, ego, has_frontier = t.flat_state, t.sweep_runs, t.ego, t.has_frontier
+    bits, origin, nruns = t.planes[i], t.base[i], t.sweep_nruns[row]
     g = 0
-    origin = t.base[i] + cell
-    for f in t.footprint:
-        j = origin + f
-        if t.flat_state[j] == 1:
+    for r in range(nruns):
+        a = cell + runs[row, r, 0]
+        v = _take(bits[a >> 6, 0], bits[(a >> 6) + 1, 0], a, runs[row, r, 1])
+        while v:
+            c = a + np.int64(_lowest(v))
+            v &= v - np.uint64(1)
+            bits[c >> 6, 0] &= ~(np.uint64(1) << np.uint64(c & 63))
             g += 1
-            if t.ego:
-                _ego_count(t, i, cell + f, 0)
-                _ego_mark(t, i, cell + f, 1)
-            t.flat_state[j] = 2
-            if t.has_frontier:
-                _frontier_swept(t, i, cell + f)
-        t.flat_state[j] = 2
+            if ego:
+                _ego_count(t, i, c, 0)
+                _ego_mark(t, i, c, 1)
+            state[origin + c] = 2
+            if has_frontier:
+                _frontier_swept(t, i, c)
     return g
+
+
+def _take(low: np.uint64, high: np.uint64, a: int, length: int) -> np.uint64:
+    """``length`` (at most RUN) bits from bit a % 64 of the words ``low`` and ``high`` (words a // 64 and the next
+    of a row), as the low bits of one word. Branch-free: ``high`` shifted in two steps, so that a shift by 64 never
+    occurs."""
+    s = np.uint64(a & 63)
+    v = (low >> s) | ((high << np.uint64(1)) << (np.uint64(63) - s))
+    return v & ((np.uint64(1) << np.uint64(length)) - np.uint64(1))
 
 
 def _ego_count(t: Tables, i: int, c: int, channel: int) -> None:
@@ -219,30 +265,31 @@ def _ego_mark(t: Tables, i: int, c: int, value: int) -> bool:
 def _frontier_at(t: Tables, i: int, c: int) -> None:
     """Bring cell c's frontier flag of env i up to date, and its block counts (observations.refresh_frontier's
     rule: known free, unswept, a swept 4-neighbour)."""
-    w, origin, state = t.stride, t.base[i], t.flat_state
+    w, origin, state, known, nrows = t.stride, t.base[i], t.flat_state, t.known, t.nrows
+    frontier, b4, b16 = t.frontier, t.blocks4, t.blocks16
     r, col = c // w, c % w
     new = 0
     if (
-        t.known[i, c] == 1
+        known[i, c] == 1
         and state[origin + c] != 2
         and (
             (col > 0 and state[origin + c - 1] == 2)
             or (col < w - 1 and state[origin + c + 1] == 2)
             or (r > 0 and state[origin + c - w] == 2)
-            or (r < t.nrows - 1 and state[origin + c + w] == 2)
+            or (r < nrows - 1 and state[origin + c + w] == 2)
         )
     ):
         new = 1
-    if new != t.frontier[i, c]:
-        t.frontier[i, c] = new
+    if new != frontier[i, c]:
+        frontier[i, c] = new
         delta = 1 if new == 1 else -1
-        t.blocks4[i, 3, r // 4, col // 4] += delta
-        t.blocks16[i, 3, r // 16, col // 16] += delta
+        b4[i, 3, r // 4, col // 4] += delta
+        b16[i, 3, r // 16, col // 16] += delta
 
 
 def _frontier_swept(t: Tables, i: int, c: int) -> None:
     """Cell c of env i was just swept: its flag and its 4-neighbours' may change."""
-    w = t.stride
+    w, ncells = t.stride, t.ncells
     _frontier_at(t, i, c)
     if c % w > 0:
         _frontier_at(t, i, c - 1)
@@ -250,7 +297,7 @@ def _frontier_swept(t: Tables, i: int, c: int) -> None:
         _frontier_at(t, i, c + 1)
     if c >= w:
         _frontier_at(t, i, c - w)
-    if c + w < t.ncells:
+    if c + w < ncells:
         _frontier_at(t, i, c + w)
 
 
@@ -261,19 +308,21 @@ def _bit(bits: np.ndarray, row: int, c: int) -> bool:
 
 def _blocked(t: Tables, i: int, h: int, c: int) -> bool:
     """Field.blocked: the body would touch an obstacle along the move (vector env's _blocked, one env)."""
-    return t.band[t.slot[i], c, h] <= t.move_cells[h] or not _bit(t.reach, t.slot[i], c + t.move_flat[h])
+    band, reach, move_cells, move_flat, slot = t.band, t.reach, t.move_cells, t.move_flat, t.slot[i]
+    return band[slot, c, h] <= move_cells[h] or not _bit(reach, slot, c + move_flat[h])
 
 
 def _move_one(t: Tables, i: int, heading: np.ndarray, cell: np.ndarray, x: np.ndarray, y: np.ndarray) -> int:
     """Env i's noise-free forward move: -1 if blocked, else the cells it newly swept (cell, x, y updated)."""
+    move_flat, move_dx, move_dy = t.move_flat, t.move_dx, t.move_dy
     h, c = heading[i], cell[i]
     if _blocked(t, i, h, c):
         return -1
-    c += t.move_flat[h]
+    c += move_flat[h]
     cell[i] = c
-    x[i] += t.move_dx[h]
-    y[i] += t.move_dy[h]
-    return _sweep_one(t, i, c)
+    x[i] += move_dx[h]
+    y[i] += move_dy[h]
+    return _sweep_one(t, i, c, h)
 
 
 def _move_noisy_one(
@@ -291,35 +340,36 @@ def _move_noisy_one(
     """Env i's forward move under motion noise: dynamics.noisy_destination's operations, then the move rule
     (Field.move_blocked): blocked (-1) when the band reading is at most the lattice cell steps spanned, or the
     end cell is not free; else the cells it newly swept."""
+    band, reach, slot, pad, w, nrows = t.band, t.reach, t.slot[i], t.pad, t.stride, t.nrows
     h, c = heading[i], cell[i]
     step = t.move_length[h] + len_std * z_len
     angle = (45.0 * h + ang_std * z_ang) * RAD
     nx, ny = x[i] + step * math.cos(angle), y[i] - step * math.sin(angle)
-    col, row = np.int64(math.floor(nx)) + t.pad, np.int64(math.floor(ny)) + t.pad
-    span = max(abs(col - c % t.stride), abs(row - c // t.stride))
-    if not (0 <= row < t.nrows and 0 <= col < t.stride):
+    col, row = np.int64(math.floor(nx)) + pad, np.int64(math.floor(ny)) + pad
+    span = max(abs(col - c % w), abs(row - c // w))
+    if not (0 <= row < nrows and 0 <= col < w):
         return -1
-    end = row * t.stride + col
-    if t.band[t.slot[i], c, h] <= span or not _bit(t.reach, t.slot[i], end):
+    end = row * w + col
+    if band[slot, c, h] <= span or not _bit(reach, slot, end):
         return -1
     cell[i] = end
     x[i], y[i] = nx, ny
-    return _sweep_one(t, i, end)
+    return _sweep_one(t, i, end, FOOTPRINT)
 
 
 def _front_one(t: Tables, i: int, h: int, c: int) -> tuple[int, int, bool]:
     """(working, unswept, blocked) of env i's front field facing ``h`` at ``c``: its cells of state 1 or 2, of
-    state 1, and whether the forward move is blocked. Read row by row (``t.runs``), each row one loop."""
+    state 1, and whether the forward move is blocked. Counted run by run (``t.runs``) in the bit planes."""
+    bits, runs, nruns = t.planes[i], t.runs, t.nruns[h]
     blocked = _blocked(t, i, h, c)
-    o = t.base[i] + c
-    total = 0
-    odd = 0
-    for r in range(t.nruns[h]):
-        a = o + t.runs[h, r, 0]
-        for v in t.flat_state[a : a + t.runs[h, r, 1]]:
-            total += v
-            odd += v & 1
-    return (total + odd) // 2, odd, blocked
+    working = 0
+    unswept = 0
+    for r in range(nruns):
+        a, n = c + runs[h, r, 0], runs[h, r, 1]
+        w = a >> 6
+        unswept += np.int64(_popcount(_take(bits[w, 0], bits[w + 1, 0], a, n)))
+        working += np.int64(_popcount(_take(bits[w, 1], bits[w + 1, 1], a, n)))
+    return working, unswept, blocked
 
 
 def _observe_one(
@@ -328,21 +378,24 @@ def _observe_one(
     """Env i's readings into row j of ``out``: sensor steps and distances (sensor noise added), S'_t of eq. (2),
     alpha (misread with the flip probability) and the 54-state code; ``draws`` row j: three sensor deviates and
     the flip's uniform (columns 2-5 of noise.Deviates.raw; the vector env's _readings, element for element)."""
+    sense, dirs, dir_scale, offset, sensor_std = t.sense, obs.dirs, obs.dir_scale, obs.offset, obs.sensor_std
+    close, far, theta, flip = obs.close, obs.far, obs.theta, obs.flip
+    steps, distances = out.steps, out.distances
     h, c = heading[i], cell[i]
     slot = t.slot[i]
     code = 0
     for q in range(3):
-        k = t.sense[slot, c, obs.dirs[h, q]]
-        dist = (k - 0.5) * obs.dir_scale[h, q] - obs.offset
-        if obs.sensor_std:
-            dist = dist + obs.sensor_std * draws[j, 2 + q]
-        out.steps[j, q] = k
-        out.distances[j, q] = dist
-        code = code * 3 + (1 if dist < obs.close else 0) + (1 if dist < obs.far else 0)
+        k = sense[slot, c, dirs[h, q]]
+        dist = (k - 0.5) * dir_scale[h, q] - offset
+        if sensor_std:
+            dist = dist + sensor_std * draws[j, 2 + q]
+        steps[j, q] = k
+        distances[j, q] = dist
+        code = code * 3 + (1 if dist < close else 0) + (1 if dist < far else 0)
     working, unswept, blocked = _front_one(t, i, h, c)
     fs = 1.0 if blocked or working == 0 else (working - unswept) / working
-    alpha = 1 if fs >= obs.theta else 0  # eq. (2)
-    misread = obs.flip > 0.0 and draws[j, 5] < obs.flip
+    alpha = 1 if fs >= theta else 0  # eq. (2)
+    misread = flip > 0.0 and draws[j, 5] < flip
     if misread:
         alpha = 1 - alpha
     out.front_swept[j] = fs
@@ -352,22 +405,23 @@ def _observe_one(
 
 
 def _observe(
-    t: Tables,
+    tables: tuple,
     envs: np.ndarray,
     heading: np.ndarray,
     cell: np.ndarray,
-    obs: Observing,
+    observing: tuple,
     draws: np.ndarray,
-    out: Readings,
+    readings_: tuple,
 ) -> None:
+    t, obs, out = Tables(*tables), Observing(*observing), Readings(*readings_)
     for j in range(envs.shape[0]):
         _observe_one(t, envs[j], j, heading, cell, obs, draws, out)
 
 
 def _step(
-    t: Tables,
+    tables: tuple,
     act: np.ndarray,
-    live: np.ndarray,
+    reset: np.ndarray,
     heading: np.ndarray,
     cell: np.ndarray,
     x: np.ndarray,
@@ -375,24 +429,46 @@ def _step(
     swept: np.ndarray,
     steps: np.ndarray,
     target: np.ndarray,
+    area: np.ndarray,
+    seeds: np.ndarray,
     max_steps: int,
-    obs: Observing,
+    observing: tuple,
     draws: np.ndarray,
-    out: Readings,
-    moves: Moves,
-) -> None:
-    """One step of every env: its move (noise-free, or with the motion deviates in columns 0-1 of ``draws``
-    under motion noise), its turn, eq. (3)'s reward, terminated, truncated, then its readings
-    (:func:`_observe_one`). Envs not ``live`` (a NEXT_STEP reset) ignore their action: reward 0, not done."""
-    noisy = obs.len_std != 0.0 or obs.ang_std != 0.0
+    blocks: tuple,
+) -> int:
+    """One step of every env: its step count, its noise (:func:`_deviates_one` into ``draws`` row i, with any
+    noise on), its move (noise-free, or with the motion deviates), its turn, eq. (3)'s reward, terminated,
+    truncated, coverage, then its readings (:func:`_observe_one`). Envs ``reset`` this step (NEXT_STEP) ignore
+    their action: reward 0, not done. Returns how many envs ended their episode, or -1 (nothing changed) if an
+    action is not in {0, 1, 2}."""
+    if not _valid(act, 3):
+        return -1
+    t, obs = Tables(*tables), Observing(*observing)
+    ints, floats, flags, sensed, distances = blocks
+    moves, out = _outputs(ints, floats, flags, sensed, distances)
+    len_std, ang_std, gain_max = obs.len_std, obs.ang_std, t.gain_max
+    terminated, truncated, coverage, coverage_gain = (
+        moves.terminated,
+        moves.truncated,
+        moves.coverage,
+        moves.coverage_gain,
+    )
+    noisy = len_std != 0.0 or ang_std != 0.0
+    drawn = noisy or obs.sensor_std != 0.0 or obs.flip != 0.0  # SweepConfig.noisy
+    ended = 0
     for i in range(act.shape[0]):
+        live = not reset[i]
+        if live:
+            steps[i] += 1
+        if drawn:
+            _deviates_one(seeds[i], steps[i], draws, i)
         h0 = heading[i]
-        gmax = t.gain_max[h0]
+        gmax = gain_max[h0]
         gain, collided = 0, False
-        if live[i]:
+        if live:
             if act[i] == 0:
                 g = (
-                    _move_noisy_one(t, i, draws[i, 0], draws[i, 1], obs.len_std, obs.ang_std, heading, cell, x, y)
+                    _move_noisy_one(t, i, draws[i, 0], draws[i, 1], len_std, ang_std, heading, cell, x, y)
                     if noisy
                     else _move_one(t, i, heading, cell, x, y)
                 )
@@ -406,17 +482,33 @@ def _step(
             reward = 2.0 * gain / gmax - 1.0  # eq. (3)
             if noisy and reward > 1.0:
                 reward = 1.0
-            moves.terminated[i] = swept[i] >= target[i]
-            moves.truncated[i] = max_steps > 0 and steps[i] >= max_steps
+            terminated[i] = swept[i] >= target[i]
+            truncated[i] = max_steps > 0 and steps[i] >= max_steps
         else:
             reward = 0.0
-            moves.terminated[i] = moves.truncated[i] = False
+            terminated[i] = truncated[i] = False
         moves.gain[i], moves.gain_max[i], moves.collided[i], moves.reward[i] = gain, gmax, collided, reward
+        coverage[i], coverage_gain[i] = swept[i] / area[i], gain / area[i]
+        ended += terminated[i] or truncated[i]
         _observe_one(t, i, i, heading, cell, obs, draws, out)
+    return ended
+
+
+def _outputs(
+    ints: np.ndarray, floats: np.ndarray, flags: np.ndarray, sensed: np.ndarray, distances: np.ndarray
+) -> tuple[Moves, Readings]:
+    """A step's :class:`Moves` and :class:`Readings` as rows of five blocks (:func:`step` allocates them)."""
+    moves = Moves(ints[0], ints[1], flags[0], floats[0], flags[1], flags[2], floats[2], floats[3])
+    return moves, Readings(sensed, distances, floats[1], ints[2], flags[3], ints[3])
+
+
+def _valid(act: np.ndarray, n: int) -> bool:
+    """Whether every action is an integer in [0, n)."""
+    return act.shape[0] == 0 or (act.min() >= 0 and act.max() < n)
 
 
 def _forward(
-    t: Tables,
+    tables: tuple,
     fwd: np.ndarray,
     heading: np.ndarray,
     cell: np.ndarray,
@@ -427,6 +519,7 @@ def _forward(
     gain: np.ndarray,
 ) -> None:
     """The noise-free forward moves of the envs ``fwd``: move those not blocked, sweep, count the gain."""
+    t = Tables(*tables)
     for i in range(fwd.shape[0]):
         if fwd[i]:
             g = _move_one(t, i, heading, cell, x, y)
@@ -436,7 +529,7 @@ def _forward(
 
 
 def _front_counts(
-    t: Tables,
+    tables: tuple,
     envs: np.ndarray,
     heading: np.ndarray,
     cell: np.ndarray,
@@ -446,34 +539,34 @@ def _front_counts(
 ) -> None:
     """Per env: the working (state 1 or 2) and the unswept (state 1) cells of its front field, and whether
     its forward move is blocked (:func:`_front_one`)."""
+    t = Tables(*tables)
     for j in range(envs.shape[0]):
         i = envs[j]
         sweepable[j], unswept[j], blocked[j] = _front_one(t, i, heading[i], cell[i])
 
 
-def front_runs(front: np.ndarray, front_len: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
-    """The front fields as runs of cells contiguous in a row: (runs (8, R, 2): start offset and length; the runs
-    per heading (8,)), from ``front[h, :front_len[h]]`` flat offsets."""
+def cell_runs(groups: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Groups of flat cell offsets as runs of cells contiguous in a row, at most RUN long: (runs (G, R, 2): start
+    offset and length; the runs per group (G,)). A group's cells are counted or swept in any order."""
     per = []
-    for h in range(8):
-        offs = np.sort(front[h, : front_len[h]])
-        if not len(offs):
-            per.append([])
-            continue
-        cut = np.flatnonzero(np.diff(offs) != 1) + 1  # a new run wherever the next cell is not adjacent
-        starts = np.concatenate([[0], cut])
-        ends = np.concatenate([cut, [len(offs)]])
-        per.append([(int(offs[a]), int(b - a)) for a, b in zip(starts, ends, strict=True)])
-    width = max(len(p) for p in per)
-    runs = np.zeros((8, width, 2), dtype=np.int64)
-    for h, p in enumerate(per):
+    for group in groups:
+        offs = np.sort(np.asarray(group, dtype=np.int64))
+        p: list[tuple[int, int]] = []
+        if len(offs):
+            cut = np.flatnonzero(np.diff(offs) != 1) + 1  # a new run wherever the next cell is not adjacent
+            for a, b in zip(np.concatenate([[0], cut]), np.concatenate([cut, [len(offs)]]), strict=True):
+                p += [(int(offs[k]), int(min(RUN, b - k))) for k in range(a, b, RUN)]
+        per.append(p)
+    width = max(1, *(len(p) for p in per))
+    runs = np.zeros((len(per), width, 2), dtype=np.int64)
+    for g, p in enumerate(per):
         if p:
-            runs[h, : len(p)] = p
+            runs[g, : len(p)] = p
     return runs, np.array([len(p) for p in per], dtype=np.int64)
 
 
 def _forward_noisy(
-    t: Tables,
+    tables: tuple,
     fwd: np.ndarray,
     z_len: np.ndarray,
     z_ang: np.ndarray,
@@ -488,6 +581,7 @@ def _forward_noisy(
     gain: np.ndarray,
 ) -> None:
     """Noisy forward moves of the envs ``fwd`` (:func:`_move_noisy_one`)."""
+    t = Tables(*tables)
     for i in range(fwd.shape[0]):
         if fwd[i]:
             g = _move_noisy_one(t, i, z_len[i], z_ang[i], len_std, ang_std, heading, cell, x, y)
@@ -659,20 +753,43 @@ def _destinations(angles: np.ndarray, out: np.ndarray) -> None:
 def _deviates(seeds: np.ndarray, steps: np.ndarray, out: np.ndarray) -> None:
     """out[j]: env j's motion pair, three sensor deviates and flip uniform (noise.deviates, robot 0)."""
     for j in range(seeds.shape[0]):
-        base = np.uint64(steps[j]) * _PER_STEP  # robot 0
-        seed = np.uint64(seeds[j])
-        out[j, 0], out[j, 1] = _pair(seed, base + np.uint64(noise.MOTION))
-        out[j, 2], out[j, 3] = _pair(seed, base + np.uint64(noise.SENSOR))
-        out[j, 4] = _pair(seed, base + np.uint64(noise.SENSOR + 2))[0]
-        out[j, 5] = _uniform(seed, base + np.uint64(noise.FLIP))
+        _deviates_one(seeds[j], steps[j], out, j)
 
+
+def _deviates_one(seed: np.uint64, step: int, out: np.ndarray, j: int) -> None:
+    """out[j]: the deviates of step ``step`` of the episode with noise seed ``seed`` (:func:`_deviates`)."""
+    base = np.uint64(step) * _PER_STEP  # robot 0
+    seed = np.uint64(seed)
+    out[j, 0], out[j, 1] = _pair(seed, base + np.uint64(noise.MOTION))
+    out[j, 2], out[j, 3] = _pair(seed, base + np.uint64(noise.SENSOR))
+    out[j, 4] = _pair(seed, base + np.uint64(noise.SENSOR + 2))[0]
+    out[j, 5] = _uniform(seed, base + np.uint64(noise.FLIP))
+
+
+_views = _outputs  # the Python function, for the wrapper: the kernels call the compiled one
 
 if numba is not None:
+    from llvmlite import ir
+    from numba.core import types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def _popcount(typingctx: Any, v: Any) -> Any:
+        """The set bits of a uint64 (LLVM's ctpop: one instruction where the CPU has it)."""
+        return types.uint64(types.uint64), lambda context, builder, sig, args: builder.ctpop(args[0])
+
+    @intrinsic
+    def _lowest(typingctx: Any, v: Any) -> Any:
+        """The index of the lowest set bit of a non-zero uint64 (LLVM's cttz)."""
+        return types.uint64(types.uint64), lambda context, builder, sig, args: builder.cttz(
+            args[0], ir.Constant(ir.IntType(1), 1)
+        )
+
     _jit = numba.njit(cache=True, nogil=True)
     numba_prange = numba.prange
     # Helpers that take the Tables inlined: a call would copy the whole tuple of arrays by value.
     _inline = numba.njit(cache=True, nogil=True, inline="always")
-    _sweep_one, _blocked, _bit = _inline(_sweep_one), _inline(_blocked), _inline(_bit)
+    _sweep_one, _blocked, _bit, _take = _inline(_sweep_one), _inline(_blocked), _inline(_bit), _inline(_take)
     _ego_count, _ego_mark = _inline(_ego_count), _inline(_ego_mark)
     _frontier_at, _frontier_swept = _inline(_frontier_at), _inline(_frontier_swept)
     _sweep, _forward, _front_counts = _jit(_sweep), _jit(_forward), _jit(_front_counts)
@@ -683,7 +800,8 @@ if numba is not None:
         _inline(_front_one),
         _inline(_observe_one),
     )
-    _observe, _step = _jit(_observe), _jit(_step)
+    _observe, _step, _valid = _jit(_observe), _jit(_step), _jit(_valid)
+    _deviates_one, _outputs = _inline(_deviates_one), _inline(_outputs)
     _forward_noisy, _deviates, _destinations = _jit(_forward_noisy), _jit(_deviates), _jit(_destinations)
     _ego_sense_one = _jit(_ego_sense_one)
     _ego_sense = numba.njit(cache=True, nogil=True, parallel=True)(_ego_sense)
@@ -694,7 +812,7 @@ def sweep(t: Tables, envs: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """The cells each env's footprint newly swept (int64), the footprints marked swept (and the egocentric maps
     told)."""
     gain = np.empty(len(envs), dtype=np.int64)
-    _sweep(t, envs, cells, gain)
+    _sweep(tuple(t), envs, cells, gain)
     return gain
 
 
@@ -704,7 +822,7 @@ def forward(
     """(moved, gain) of the noise-free forward moves of the envs ``fwd``; ``cell``, ``x``, ``y``, ``swept`` and
     the state are updated in place."""
     moved, gain = np.zeros(len(fwd), dtype=bool), np.zeros(len(fwd), dtype=np.int64)
-    _forward(t, fwd, heading, cell, x, y, swept, moved, gain)
+    _forward(tuple(t), fwd, heading, cell, x, y, swept, moved, gain)
     return moved, gain
 
 
@@ -715,7 +833,7 @@ def front_counts(
     n = len(envs)
     sweepable, unswept = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
     blocked = np.empty(n, dtype=bool)
-    _front_counts(t, envs, heading, cell, sweepable, unswept, blocked)
+    _front_counts(tuple(t), envs, heading, cell, sweepable, unswept, blocked)
     return sweepable, unswept, blocked
 
 
@@ -735,7 +853,7 @@ def forward_noisy(
     n = len(cell)
     moved, gain = np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64)
     len_std, ang_std = motion_noise
-    _forward_noisy(t, fwd, draws.z_len, draws.z_ang, len_std, ang_std, heading, cell, x, y, swept, moved, gain)
+    _forward_noisy(tuple(t), fwd, draws.z_len, draws.z_ang, len_std, ang_std, heading, cell, x, y, swept, moved, gain)
     return moved, gain
 
 
@@ -745,14 +863,14 @@ def observe(
     """The :class:`Readings` of the envs ``envs`` (``heading``, ``cell``: all envs'); ``draws`` (len(envs), 4):
     each env's three sensor deviates and flip uniform (zeros without noise)."""
     out = readings(len(envs))
-    _observe(t, envs, heading, cell, obs, draws, out)
+    _observe(tuple(t), envs, heading, cell, tuple(obs), draws, tuple(out))
     return out
 
 
 def step(
     t: Tables,
     act: np.ndarray,
-    live: np.ndarray,
+    reset: np.ndarray,
     heading: np.ndarray,
     cell: np.ndarray,
     x: np.ndarray,
@@ -760,24 +878,29 @@ def step(
     swept: np.ndarray,
     steps: np.ndarray,
     target: np.ndarray,
+    area: np.ndarray,
+    seeds: np.ndarray,
     max_steps: int,
     obs: Observing,
     draws: np.ndarray,
-) -> tuple[Moves, Readings]:
-    """One step of every env in one compiled pass (:func:`_step`): the moves and their rewards, then the readings.
-    ``heading``, ``cell``, ``x``, ``y``, ``swept`` and the state are updated in place."""
+) -> tuple[Moves, Readings, int]:
+    """One step of every env in one compiled pass (:func:`_step`): the moves and their rewards, the readings, and
+    how many envs ended (-1, nothing done, if an action is not in {0, 1, 2}). ``heading``, ``cell``, ``x``,
+    ``y``, ``swept``, ``steps``, ``draws`` (n, 6) and the state are updated in place. ``t`` and ``obs`` may be
+    given as plain tuples (``tuple(t)``): numba then unboxes them faster."""
     n = len(act)
-    moves = Moves(
-        np.empty(n, dtype=np.int64),
-        np.empty(n, dtype=np.int64),
-        np.empty(n, dtype=bool),
-        np.empty(n),
-        np.empty(n, dtype=bool),
-        np.empty(n, dtype=bool),
+    blocks = (np.empty((4, n), dtype=np.int64), np.empty((4, n)), np.empty((4, n), dtype=bool))
+    blocks += (np.empty((n, 3), dtype=np.int64), np.empty((n, 3)))
+    ended = _step(
+        *(tuple(t), act, reset, heading, cell, x, y, swept, steps, target, area, seeds, max_steps, tuple(obs)),
+        *(draws, blocks),
     )
-    out = readings(n)
-    _step(t, act, live, heading, cell, x, y, swept, steps, target, max_steps, obs, draws, out, moves)
-    return moves, out
+    return (*_views(*blocks), ended)
+
+
+def valid_actions(act: np.ndarray, n: int) -> bool:
+    """Whether every entry of the int64 array ``act`` is in [0, n) (one compiled pass, no temporaries)."""
+    return _valid(act, n)
 
 
 def deviates(seeds: np.ndarray, steps: np.ndarray) -> noise.Deviates:

@@ -101,12 +101,14 @@ class SweepFieldVectorEnv(VectorEnv):
         self.pinned: Layout | None = pinned_layout(cfg)
         self._allocated = False
         self._autoreset = np.zeros(n, dtype=bool)
+        self._pending = False  # whether any env is to reset at the next step (NEXT_STEP)
         self.egos = [observations.EgoMaps(cfg) for _ in range(n)] if cfg.obs_mode == "egocentric" else None
 
     # ------------------------------------------------------------------ setup
     def _derive(self) -> None:
         """The spaces and the info mask, which follow from the configuration (made again, not pickled)."""
         n = self.num_envs
+        self._continuous = self.config.continuous
         self.single_observation_space = observations.observation_space(self.config)
         self.single_action_space = steering.action_space(self.config)
         self.observation_space = batch_space(self.single_observation_space, n)
@@ -133,7 +135,10 @@ class SweepFieldVectorEnv(VectorEnv):
         self.band_cm = self.sense_cm if cfg.sensor_model == "band" else np.zeros((slots, nc, 8), dtype=np.uint8)
         nbytes = -(-nc // 8)
         self.reach_bits = np.zeros((slots, nbytes), dtype=np.uint8)
-        self.fresh_bits = np.zeros((slots, nbytes), dtype=np.uint8)
+        # The working cells (unswept at an episode's start) as uint64 words, read by the kernels, and as bytes.
+        self.fresh_words = np.zeros((slots, nc // 64 + 2), dtype=np.uint64)  # kernels.words' shape
+        self.fresh_bits = self.fresh_words.view(np.uint8)
+        self.planes = np.zeros((n, nc // 64 + 2, 2), dtype=np.uint64)  # each env's unswept and working cells
         self.blocked_bits = np.zeros((slots, nbytes), dtype=np.uint8) if self.egos is not None else None
         self.slot_of: dict[int, int] = {}  # layout seed -> the slot holding its tables
         self.slot_seed: list[int | None] = [None] * slots  # None: empty
@@ -194,7 +199,8 @@ class SweepFieldVectorEnv(VectorEnv):
             *(self.flat_state, self.base, self.band_cm, self.sense_cm, self.reach_bits, self.env_slot, nc),
             *(self.move_flat, self.move_cells, self.move_dx, self.move_dy, self.footprint, self.front, self.front_len),
             *(lay.stride, lay.shape[0], lay.pad, self.move_length, self.gain_max, ego, known, blocks[4], blocks[16]),
-            *kernels.front_runs(self.front, self.front_len, lay.stride),
+            *kernels.cell_runs([self.front[h, : self.front_len[h]] for h in range(8)]),
+            *(self.planes, *kernels.cell_runs([*body.crescents, self.footprint])),
             *(self.ego_batch.frontier, True) if ego and self.ego_batch.frontier is not None else (),
         )
         self.all_envs = np.arange(n, dtype=np.int64)
@@ -203,6 +209,8 @@ class SweepFieldVectorEnv(VectorEnv):
             *(cfg.sensor_noise, cfg.swept_flip_prob, *cfg.motion_noise),
         )
         self._no_draws = np.zeros((n, 6))  # the noise-free step's draws: none
+        self._step_draws = np.zeros((n, 6))  # the fused step's noise, drawn in place
+        self._plain = (tuple(self.tables), tuple(self.observing))  # what numba unboxes fastest
         # One compiled pass per step, where the kernels know every rule the config asks for.
         self._fused = self._fast and cfg.theta_mode == "fixed" and not body.strip_upto and cfg.reward_mode == "paper"
         self._fused = self._fused and not cfg.collision_penalty
@@ -226,6 +234,7 @@ class SweepFieldVectorEnv(VectorEnv):
         dynamic, bits = state.pop("dynamic", None), state.pop("swept_bits", None)
         allocated = state.pop("_allocated")
         self.__dict__.update(state)
+        self._pending = bool(np.count_nonzero(self._autoreset))
         self._fast = kernels.resolve(self.backend) and not _numpy_only(self.config)
         self._derive()
         self._allocated = False
@@ -239,6 +248,8 @@ class SweepFieldVectorEnv(VectorEnv):
                 self._set_layout(i, int(seeds[i]))
                 fresh = np.unpackbits(self.fresh_bits[self.env_slot[i]], count=self.ncells, bitorder="little")
                 np.copyto(self.state[i], np.where(swept[i], SWEPT, fresh))
+                self.planes[i, :, 0] = kernels.words(self.state[i] == UNSWEPT)[0]
+                self.planes[i, :, 1] = self.fresh_words[self.env_slot[i]]
             for i, ego in enumerate(self.egos or ()):
                 self.ego_batch.bind(i, ego, self.state[i])  # its unpickled map into the batch, recounted
 
@@ -296,7 +307,7 @@ class SweepFieldVectorEnv(VectorEnv):
             self.band_cm[slot] = lay.band_steps.T
         nbytes = self.reach_bits.shape[1]
         self.reach_bits[slot] = np.packbits(lay.reach.ravel(), bitorder="little")[:nbytes]
-        self.fresh_bits[slot] = np.packbits(lay.fresh_state == UNSWEPT, bitorder="little")[:nbytes]
+        self.fresh_bits[slot, :nbytes] = np.packbits(lay.fresh_state == UNSWEPT, bitorder="little")[:nbytes]
         if self.blocked_bits is not None:
             self.blocked_bits[slot] = np.packbits(lay.blocked.ravel(), bitorder="little")[:nbytes]
         self.slot_start[slot] = lay.flat(*lay.start)
@@ -313,6 +324,7 @@ class SweepFieldVectorEnv(VectorEnv):
         self._set_layout(i, layout_seed)
         slot = int(self.env_slot[i])
         self.state[i] = np.unpackbits(self.fresh_bits[slot], count=self.ncells, bitorder="little")  # 1: unswept
+        self.planes[i] = self.fresh_words[slot, :, None]  # unswept = working at the start
         start = int(self.slot_start[slot])
         row, col = divmod(start, self.stride)
         self.cell[i] = start
@@ -352,6 +364,7 @@ class SweepFieldVectorEnv(VectorEnv):
         for i in range(n):
             self._reset_env(i, per_env[i])
         self._autoreset[:] = False
+        self._pending = False
         zero = np.zeros(n, dtype=np.int64)
         return self._observe(zero, self.gain_max[self.heading], np.zeros(n, dtype=bool))
 
@@ -362,13 +375,19 @@ class SweepFieldVectorEnv(VectorEnv):
         if not self._allocated:
             raise RuntimeError("call reset() before step()")
         n = self.num_envs
-        if self.config.continuous:
+        if self._continuous:
             return self._steer(actions)
         act = np.asarray(actions)
         if act.shape != (n,) or act.dtype.kind not in "iu":
             raise ValueError(f"actions must be {n} integers in {{0, 1, 2}}, got {actions!r}")
         act = act.astype(np.int64, copy=False)
-        if (act.view(np.uint64) > 2).any():  # negative ones are huge as unsigned
+        if self._fused:  # the kernel checks the actions itself when no env resets first
+            if not self._pending or kernels.valid_actions(act, 3):
+                out = self._step_fused(act)
+                if out is not None:
+                    return out
+            raise ValueError(f"actions must be {n} integers in {{0, 1, 2}}, got {actions!r}")
+        if not (kernels.valid_actions(act, 3) if self._fast else (act.view(np.uint64) <= 2).all()):
             raise ValueError(f"actions must be {n} integers in {{0, 1, 2}}, got {actions!r}")
         cfg = self.config
         reset = self._autoreset
@@ -379,14 +398,6 @@ class SweepFieldVectorEnv(VectorEnv):
             act = np.where(live, act, 0)  # forward keeps the heading; live & (act == 0) moves only live envs
         self.steps += live
         draws = self._draws() if cfg.noisy else None  # this step's noise, every env at once
-        if self._fused:  # moves, rewards and readings of every env in one compiled pass
-            raw = draws.raw if draws is not None else self._no_draws
-            mv, r = kernels.step(
-                *(self.tables, act, live, self.heading, self.cell, self.x, self.y, self.swept, self.steps),
-                *(self.target, self.max_episode_steps or 0, self.observing, raw),
-            )
-            obs, info = self._finish(r, mv.gain, mv.gain_max, mv.collided, ALL)
-            return self._done(obs, mv.reward, mv.terminated, mv.truncated, info)
         h0 = self.heading  # replaced, not changed in place, below
         if cfg.reward_mode == "coverage_tv":
             self.tv_change[:] = 0
@@ -417,6 +428,23 @@ class SweepFieldVectorEnv(VectorEnv):
         reward[reset] = 0.0
         obs, info = self._observe(gain, gain_max, collided, draws=draws)
         return self._done(obs, reward, terminated, truncated, info)
+
+    def _step_fused(self, act: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]] | None:
+        """:meth:`step` in one compiled pass (kernels.step): step counts, noise, moves, rewards, readings; None
+        (nothing changed) if an action is out of range."""
+        reset = self._autoreset
+        if self._pending:  # NEXT_STEP autoreset: this step resets them and ignores their actions
+            for i in np.flatnonzero(reset):
+                self._reset_env(i)
+        tables, observing = self._plain
+        mv, r, ended = kernels.step(
+            *(tables, act, reset, self.heading, self.cell, self.x, self.y, self.swept, self.steps),
+            *(self.target, self.area, self.noise_seed, self.max_episode_steps or 0, observing, self._step_draws),
+        )
+        if ended < 0:
+            return None
+        obs, info = self._finish(r, mv.gain, mv.gain_max, mv.collided, ALL, (mv.coverage, mv.coverage_gain))
+        return self._done(obs, mv.reward, mv.terminated, mv.truncated, info, ended)
 
     def _steer(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """:meth:`step` under continuous steering: env by env with the single env's :func:`steered_pose`."""
@@ -459,15 +487,23 @@ class SweepFieldVectorEnv(VectorEnv):
         return self._done(obs, reward, terminated, truncated, info)
 
     def _done(
-        self, obs: Any, reward: np.ndarray, terminated: np.ndarray, truncated: np.ndarray, info: dict[str, Any]
+        self,
+        obs: Any,
+        reward: np.ndarray,
+        terminated: np.ndarray,
+        truncated: np.ndarray,
+        info: dict[str, Any],
+        ended: int | None = None,
     ) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """The step's result, the envs that ended it reset now (SAME_STEP) or marked to reset next (NEXT_STEP)."""
+        """The step's result, the envs that ended it (``ended`` of them, counted here if None) reset now
+        (SAME_STEP) or marked to reset next (NEXT_STEP)."""
         done = terminated | truncated
+        ended = np.count_nonzero(done) if ended is None else ended
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
-            if done.any():
+            if ended:
                 obs, info = self._reset_now(np.flatnonzero(done), obs, info)
         else:
-            self._autoreset = done
+            self._autoreset, self._pending = done, ended > 0
         return obs, reward, terminated, truncated, info
 
     def _reset_now(self, ids: np.ndarray, obs: Any, info: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
@@ -745,15 +781,24 @@ class SweepFieldVectorEnv(VectorEnv):
         return self._finish(self._readings(idx, draws), gain, gain_max, collided, idx)
 
     def _finish(
-        self, r: kernels.Readings, gain: np.ndarray, gain_max: np.ndarray, collided: np.ndarray | None, idx: Any
+        self,
+        r: kernels.Readings,
+        gain: np.ndarray,
+        gain_max: np.ndarray,
+        collided: np.ndarray | None,
+        idx: Any,
+        coverage: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[Any, dict[str, Any]]:
-        """The observations and infos of the envs ``idx`` from their readings ``r``."""
+        """The observations and infos of the envs ``idx`` from their readings ``r`` (and their coverage and its
+        gain, computed here if None)."""
         cfg = self.config
         heading = self.heading[idx]
         n = len(r.code)
+        if coverage is None:
+            coverage = (self.swept[idx] / self.area[idx], gain / self.area[idx])
         values = {
-            "coverage": self.swept[idx] / self.area[idx],
-            "coverage_gain": gain / self.area[idx],
+            "coverage": coverage[0],
+            "coverage_gain": coverage[1],
             "gain_cells": gain,
             "gain_max": gain_max,
             "front_swept": r.front_swept,
@@ -771,7 +816,7 @@ class SweepFieldVectorEnv(VectorEnv):
         every = self._all[:n]
         info: dict[str, Any] = {}
         for key, value in values.items():
-            info[key], info[f"_{key}"] = value, every
+            info[key], info[_MASK_KEYS[key]] = value, every
         if cfg.obs_mode == "discrete":
             return r.code, info
         angle = self.angle[idx] if cfg.continuous else None
@@ -811,6 +856,14 @@ class SweepFieldVectorEnv(VectorEnv):
             i = envs[j]
             maps[j] = self.egos[i].crops(self.state[i], int(cells[j]), int(heading[j]), True)
         return maps
+
+
+INFO_KEYS = (
+    *("coverage", "coverage_gain", "gain_cells", "gain_max", "front_swept", "position", "heading", "distances"),
+    *("collided", "lower_bound_steps", "layout_seed", "layout_family", "angle"),
+)
+"""The keys of a step's info (``angle`` under continuous steering only), each with its ``_key`` mask."""
+_MASK_KEYS = {k: f"_{k}" for k in INFO_KEYS}  # made once, not per step
 
 
 def _numpy_only(cfg: Any) -> str:

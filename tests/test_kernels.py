@@ -121,6 +121,12 @@ def test_backend_is_checked():
 def test_kernels_count_by_hand():
     # One env on a strip of 8 cells; its front field, facing east (heading 0), is the 4 cells from its own.
     state = np.array([0, 1, 2, 1, 2, 2, 1, 0], dtype=np.int8)
+    planes = np.stack([kernels.words(state == 1), kernels.words(state != 0)], axis=2)  # unswept, working
+
+    def set_state(values):  # the kernels find unswept cells as bits, kept with the state
+        state[:] = values
+        planes[:, :, 0] = kernels.words(state == 1)
+
     zero, ones = np.zeros(1, dtype=np.int64), np.ones(8, dtype=np.int64)
     front = np.zeros((8, 4), dtype=np.int64)
     front[0] = [0, 1, 2, 3]
@@ -128,37 +134,60 @@ def test_kernels_count_by_hand():
     band[0, 3, 0] = 1  # facing east from cell 3 the body touches an obstacle within one step
     reach = np.packbits(np.ones(8, dtype=bool), bitorder="little")[None]  # every cell reachable, as bits
     known, b4, b16 = np.zeros((1, 8), np.int8), np.zeros((1, 3, 1, 2), np.int32), np.zeros((1, 3, 1, 1), np.int32)
+    footprint = np.array([0, 1])  # the robot's cell and the next; a 1-cell move adds the next one
     t = kernels.Tables(
         *(state, zero, band, band, reach, zero, 8, ones, ones, ones * 10.0, ones * 0.0),
-        *(np.array([0, 1], dtype=np.int64), front, np.array([4, 0, 0, 0, 0, 0, 0, 0])),
+        *(footprint, front, np.array([4, 0, 0, 0, 0, 0, 0, 0])),
         *(8, 1, 0, ones * 1.0, ones * 2, False, known, b4, b16),  # one row of 8 cells, no padding, a 1 px move
-        *kernels.front_runs(front, np.array([4, 0, 0, 0, 0, 0, 0, 0]), 8),
+        *kernels.cell_runs([front[0], *[[]] * 7]),
+        *(planes, *kernels.cell_runs([[1], *[[]] * 7, footprint])),
     )
-    wide = t._replace(footprint=np.array([1, 2, 3]), ego=True)  # a footprint of 3, with egocentric maps
-    gain = kernels.sweep(wide, np.array([0, 0]), np.array([0, 4]))
-    assert gain.tolist() == [2, 1] and state.tolist() == [0, 2, 2, 2, 2, 2, 2, 2]
+    runs, nruns = kernels.cell_runs([[]] * 8 + [[1, 2, 3]])
+    wide = t._replace(ego=True, sweep_runs=runs, sweep_nruns=nruns)
+    gain = kernels.sweep(wide, np.array([0, 0]), np.array([0, 4]))  # a footprint of 3, with egocentric maps
+    assert gain.tolist() == [2, 1] and state.tolist() == [0, 2, 2, 2, 2, 2, 2, 0]
+    assert planes[0, 0, 0] == 0  # no cell is unswept now
     # The maps: cells 1, 3 and 6 were swept now, so swept and (unknown before) free, in blocks of 4 and 16 cells.
     assert known.tolist() == [[0, 1, 0, 1, 0, 0, 1, 0]]
     assert b4[0, :, 0].tolist() == [[2, 1], [0, 0], [2, 1]] and b16[0, :, 0, 0].tolist() == [3, 0, 3]
-    state[:] = [0, 1, 2, 1, 2, 2, 1, 0]
+    set_state([0, 1, 2, 1, 2, 2, 1, 0])
     heading = np.zeros(1, dtype=np.int64)
     counts = [kernels.front_counts(t, zero, heading, np.array([c])) for c in (0, 3)]
     assert [(int(a[0]), int(b[0]), bool(k[0])) for a, b, k in counts] == [(3, 2, False), (4, 2, True)]
     cell, x, y, swept = np.array([1]), np.array([0.5]), np.array([0.5]), np.zeros(1, dtype=np.int64)
     moved, gain = kernels.forward(t, np.ones(1, dtype=bool), heading, cell, x, y, swept)
+    # The move to cell 2 sweeps what it adds to the footprint, cell 3 (the footprint's cell 2 is swept already).
     assert moved.tolist() == [True] and gain.tolist() == [1] and (cell[0], x[0], swept[0]) == (2, 10.5, 1)
-    assert state.tolist() == [0, 1, 2, 2, 2, 2, 1, 0]  # the footprint at cell 2 is cells 2 and 3
+    assert state.tolist() == [0, 1, 2, 2, 2, 2, 1, 0]
     # A noisy move (the move rule): from x = 1.5 a step of 1 + 0.5 * 1 px ends at x = 3.0, cell 3, two cells on.
     raw = np.array([[1.0, 0, 0, 0, 0, 0]])
     draws = noise.Deviates(raw[:, 0], raw[:, 1], raw[:, 2:5], raw[:, 5], raw)
     cell, x, y = np.array([1]), np.array([1.5]), np.array([0.5])
-    state[3:5] = 1  # unswept again: the footprint at cell 3 gains both
+    set_state([0, 1, 2, 1, 1, 2, 1, 0])  # cells 3 and 4 unswept: the whole footprint at cell 3 gains both
     moved, gain = kernels.forward_noisy(t, np.ones(1, dtype=bool), draws, (0.5, 0.0), heading, cell, x, y, swept)
     assert moved.tolist() == [True] and (cell[0], x[0], y[0]) == (3, 3.0, 0.5) and gain.tolist() == [2]
     # From cell 3 the band reads 1 step: a move that spans 2 cells is blocked, and the robot stays.
     x[0] = 3.5
     moved, gain = kernels.forward_noisy(t, np.ones(1, dtype=bool), draws, (0.5, 0.0), heading, cell, x, y, swept)
     assert moved.tolist() == [False] and (cell[0], x[0]) == (3, 3.5)
+
+
+def test_bit_runs_read_what_the_bytes_hold():
+    # cell_runs splits rows into runs of at most RUN cells; _take reads any of them from two words.
+    rng = np.random.default_rng(0)
+    bits = rng.random((2, 300)) < 0.5
+    w = kernels.words(bits)
+    assert w.shape == (2, 300 // 64 + 2) and w.dtype == np.uint64
+    runs, nruns = kernels.cell_runs([np.arange(3, 130), np.array([0, 1, 5, 7, 8, 299])])
+    assert nruns.tolist() == [3, 4]
+    assert runs[0, :3].tolist() == [[3, 56], [59, 56], [115, 15]]
+    assert runs[1, :4].tolist() == [[0, 2], [5, 1], [7, 2], [299, 1]]
+    if kernels.AVAILABLE:
+        for g in range(2):
+            for a, n in runs[g, : nruns[g]]:
+                for row in range(2):
+                    v = int(kernels._take.py_func(w[row, a >> 6], w[row, (a >> 6) + 1], a, n))
+                    assert [(v >> b) & 1 for b in range(n)] == bits[row, a : a + n].astype(int).tolist()
 
 
 @needs_numba
