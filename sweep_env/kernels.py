@@ -167,8 +167,10 @@ def resolve(backend: str) -> bool:
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}")
-    if backend == "numba" and not AVAILABLE:
+    if backend == "numba" and numba is None:
         raise ImportError("backend='numba' needs numba: pip install 'sweepfield[fast]' (or backend='numpy')")
+    if backend == "numba" and not AVAILABLE:
+        raise RuntimeError("backend='numba' reads its bit planes as little-endian words; use backend='numpy' here")
     if not AVAILABLE or backend == "numpy":
         return False
     if not libm_agrees():
@@ -820,7 +822,8 @@ def forward(
     t: Tables, fwd: np.ndarray, heading: np.ndarray, cell: np.ndarray, x: np.ndarray, y: np.ndarray, swept: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """(moved, gain) of the noise-free forward moves of the envs ``fwd``; ``cell``, ``x``, ``y``, ``swept`` and
-    the state are updated in place."""
+    the state are updated in place. A move sweeps only its crescent: the footprint at each env's cell must be
+    swept already, and ``t.planes`` must match ``t.flat_state`` (the vector env keeps both so)."""
     moved, gain = np.zeros(len(fwd), dtype=bool), np.zeros(len(fwd), dtype=np.int64)
     _forward(tuple(t), fwd, heading, cell, x, y, swept, moved, gain)
     return moved, gain

@@ -614,7 +614,10 @@ class SweepFieldVectorEnv(VectorEnv):
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """Call method ``name`` of each sub-env with the arguments, or get its attribute if it is not callable
-        (``SyncVectorEnv.call``'s rule); ``render`` gives the frames."""
+        (``SyncVectorEnv.call``'s rule); ``render`` gives the frames. ``reset`` and ``step`` are refused: a sub-env
+        shares its swept map with the vector env, which would not see the change."""
+        if name in ("reset", "step"):
+            raise ValueError(f"call({name!r}) would change the sub-envs behind the vector env; use envs.{name}()")
         if name == "render":
             frames = self.render(*args, **kwargs)
             return frames if frames is not None else (None,) * self.num_envs

@@ -36,6 +36,11 @@ def test_get_attr_and_call_answer_as_sync_vector_env_does():
     assert native.call("get_keys_to_action") == sync.call("get_keys_to_action")
     with pytest.raises(AttributeError, match="has no attribute 'speed'"):
         native.get_attr("speed")
+    before = native.get_attr("coverage")
+    for name in ("reset", "step"):  # a sub-env shares the swept map: changing it behind the vector env is refused
+        with pytest.raises(ValueError, match=rf"call\('{name}'\) would change the sub-envs.*envs\.{name}\(\)"):
+            native.call(name)
+    assert native.get_attr("coverage") == before
 
 
 def test_set_attr_replaces_the_generators():
