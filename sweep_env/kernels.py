@@ -216,8 +216,9 @@ def _sweep_one(t: Tables, i: int, cell: int, row: int) -> int:
     footprint (``row`` FOOTPRINT). Returns the cells that were unswept (state 1), found as the set bits of the
     unswept plane. With egocentric maps each of those is counted swept in its blocks and, if still unknown,
     marked free (EgoMaps.swept)."""
-    # Every helper taking the Tables binds the members it reads before any branch: a member read inside a
-    # branch makes numba count references to every array of the tuple there (about 0.2 us per call).
+    # The step's helpers bind the members they read before any branch: a member read inside a branch makes
+    # numba count references to every array of the tuple there (about 0.2 us per call). Not _ego_mark and
+    # _ego_count: inside the compiled _ego_sense_one the bound form measured 5x slower (docs/design.md).
     state, runs, ego, has_frontier = t.flat_state, t.sweep_runs, t.ego, t.has_frontier
     bits, origin, nruns = t.planes[i], t.base[i], t.sweep_nruns[row]
     g = 0

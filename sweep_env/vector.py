@@ -819,7 +819,7 @@ class SweepFieldVectorEnv(VectorEnv):
         every = self._all[:n]
         info: dict[str, Any] = {}
         for key, value in values.items():
-            info[key], info[_MASK_KEYS[key]] = value, every
+            info[key], info[f"_{key}"] = value, every
         if cfg.obs_mode == "discrete":
             return r.code, info
         angle = self.angle[idx] if cfg.continuous else None
@@ -859,14 +859,6 @@ class SweepFieldVectorEnv(VectorEnv):
             i = envs[j]
             maps[j] = self.egos[i].crops(self.state[i], int(cells[j]), int(heading[j]), True)
         return maps
-
-
-INFO_KEYS = (
-    *("coverage", "coverage_gain", "gain_cells", "gain_max", "front_swept", "position", "heading", "distances"),
-    *("collided", "lower_bound_steps", "layout_seed", "layout_family", "angle"),
-)
-"""The keys of a step's info (``angle`` under continuous steering only), each with its ``_key`` mask."""
-_MASK_KEYS = {k: f"_{k}" for k in INFO_KEYS}  # made once, not per step
 
 
 def _numpy_only(cfg: Any) -> str:
