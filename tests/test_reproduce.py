@@ -33,6 +33,7 @@ TINY = Plan(
     deep_steps=1500,
     deep_long_agents=("ppo_vector",),
     deep_long_factors=(20.0,),
+    deep_long_trials=1,
     env_kwargs=TINY_ENV,
     readings=("default", "front_field=footprint"),
     sens_trials=1,
@@ -161,6 +162,21 @@ def test_an_agent_revision_renews_only_that_agents_keys(monkeypatch):
     assert after[0] != before[0] and after[1] == before[1]
 
 
+def test_an_agent_entrys_learner_config_reaches_the_learner_and_its_keys():
+    from baselines.experiments import registry
+    from baselines.experiments.agents import make
+
+    scales = RunSpec("ppo_vector_egocentric_scales", 0, 200, {"theta": 1.0})
+    assert scales.canonical()["agent_config"] == {"cnn": "scales"}
+    assert "agent_config" not in RunSpec("ppo_vector_egocentric", 0, 200, {"theta": 1.0}).canonical()
+    agent = make("ppo_vector_egocentric_scales", 0)
+    agent.learn(TINY_ENV, budget=16 * 128)
+    assert agent.policy.config.cnn == "scales" and agent.policy.config.obs_mode == "egocentric"
+    assert type(agent.policy.net.cnn).__name__ == "ScaleEncoder"
+    with pytest.raises(ValueError, match="config applies to 'vector' agents, not kind 'lcrs'"):
+        registry.AgentEntry("mine", "lcrs", "lcrs", "an LCRS with a config", config={"cnn": "scales"})
+
+
 def test_runner_local_processes_rerun_and_report(tmp_path, monkeypatch):
     out = tmp_path / "rep"
     reproduce(out, TINY, workers=2, ray=None, progress=False)
@@ -231,6 +247,7 @@ def test_deep_stage_takes_the_budget_of_the_lcrs_run(tmp_path):
         deep_steps=None,
         deep_long_agents=("ppo_vector",),
         deep_long_factors=(2.0,),
+        deep_long_trials=1,
         env_kwargs=TINY_ENV,
         readings=(),
     )

@@ -216,7 +216,8 @@ class DeepAgent(Agent):
             from baselines.ppo_vector import PPOVector, PPOVectorConfig
 
             kwargs = {**env_kwargs, **self.spec.env}
-            config = PPOVectorConfig(obs_mode=self.spec.target, env_kwargs=kwargs, **self.agent_kwargs)
+            settings = {**self.spec.config, **self.agent_kwargs}
+            config = PPOVectorConfig(obs_mode=self.spec.target, env_kwargs=kwargs, **settings)
             self.policy = PPOVector(config, seed=self.seed)
         results = self.policy.learn(int(budget))
         self.steps_trained = self.policy.num_timesteps

@@ -90,6 +90,8 @@ class RunSpec:
         agent = entry(self.agent)
         if agent.env:  # the env keywords an agent brings decide its results too (the adaptive-theta LCRS)
             fields["agent_env"] = agent.env
+        if agent.config:  # so do the learner settings it brings (the scale-grouped CNN)
+            fields["agent_config"] = agent.config
         if agent.revision:  # a change to one agent's code: only its runs are done anew
             fields["agent_revision"] = agent.revision
         version = result_version({**self.env_kwargs, **agent.env})

@@ -115,11 +115,12 @@ class Plan:
     deep_trials: int = 3
     deep_steps: int | None = None
     """SB3 budget per trial; None: the steps of the LCRS (theta = 100 %) run of the same trial."""
-    deep_long_agents: tuple[str, ...] = ("ppo_vector_egocentric",)
+    deep_long_agents: tuple[str, ...] = ("ppo_vector_egocentric", "ppo_vector_egocentric_scales")
     """Deep learners that also train on ``deep_long_factors`` times the LCRS run's steps, ``deep_long_trials``
-    trials: does a deep learner catch up with more experience than LCRS had?"""
+    trials: does a deep learner catch up with more experience than LCRS had, and which egocentric CNN learns
+    better (the verdict rule "cnn")?"""
     deep_long_factors: tuple[float, ...] = (1.0, 10.0)
-    deep_long_trials: int = 1
+    deep_long_trials: int = 3
     env_kwargs: dict[str, Any] = field(default_factory=lambda: {"max_episode_steps": 30_000})
     """30k steps truncate only policies that never finish (the deterministic Heuristic loops for ever)."""
     readings: tuple[str, ...] = tuple(READINGS)

@@ -33,10 +33,17 @@ class AgentEntry:
     """LCRS with several robots: one set of macros and values for the team (one robot: plain LCRS)."""
     env: dict[str, Any] = field(default_factory=dict)
     """SweepField-v0 keywords the agent brings (the adaptive-theta LCRS: its ``theta_mode``)."""
+    config: dict[str, Any] = field(default_factory=dict)
+    """Learner settings the agent brings (a ``vector`` agent: :class:`~baselines.ppo_vector.PPOVectorConfig`
+    fields, such as ``cnn``); run-time ``agent_kwargs`` override them."""
     revision: int = 0
     """Bump when a change to this agent alone alters its results: its runs get new keys, the others keep theirs."""
     acting: str = ""
     """How it chooses actions when frozen (evaluation); empty: its kind's way (:data:`ACTING`)."""
+
+    def __post_init__(self) -> None:
+        if self.config and self.kind != "vector":
+            raise ValueError(f"agent {self.name!r}: config applies to 'vector' agents, not kind {self.kind!r}")
 
     @property
     def evaluation_policy(self) -> str:
@@ -133,6 +140,13 @@ REGISTRY: dict[str, AgentEntry] = {
             "vector",
             "egocentric",
             "CleanRL-style PPO on the vector env, obs_mode='egocentric'",
+        ),
+        AgentEntry(
+            "ppo_vector_egocentric_scales",
+            "vector",
+            "egocentric",
+            "CleanRL-style PPO on the vector env, obs_mode='egocentric', the scale-grouped CNN (cnn='scales')",
+            config={"cnn": "scales"},
         ),
     )
 }

@@ -508,20 +508,25 @@ def deep_budget(ctx: Context) -> list[str]:
         "goal over all its training episodes and over the last 100 of them (from its 16 envs), beside LCRS's "
         "episodes and SB3's `ppo` (on 1 x) of the same trials.",
         "",
-        "| agent | budget | env steps | wall time | episodes | mean steps, all | mean steps, last 100 "
-        "| completed, last 100 |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| agent | budget | trials | env steps | wall time | episodes | mean steps, all | mean steps, last 100 "
+        "| IQM over trials [95 % CI] | completed, last 100 |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
 
     def last100(recs: list[TrialRecord]) -> list[dict[str, Any]]:
         return [e for r in recs for e in r.episodes[-100:]]
 
+    def scores(recs: list[TrialRecord]) -> list[float]:
+        return [float(np.mean([e["steps"] for e in r.episodes[-100:]])) for r in recs]
+
     def row(name: str, budget: str, recs: list[TrialRecord]) -> str:
         eps, all_eps = last100(recs), [e for r in recs for e in r.episodes]
+        agg = stats.aggregate(scores(recs))
         return (
-            f"| {name} | {budget} | {sum(r.budget_steps for r in recs):,} | {sum(r.seconds for r in recs):.0f} s "
-            f"| {len(all_eps)} | {np.mean([e['steps'] for e in all_eps]):.0f} "
-            f"| {np.mean([e['steps'] for e in eps]):.0f} | {np.mean([e['terminated'] for e in eps]):.0%} |"
+            f"| {name} | {budget} | {len(recs)} | {sum(r.budget_steps for r in recs):,} "
+            f"| {sum(r.seconds for r in recs):.0f} s | {len(all_eps)} | {np.mean([e['steps'] for e in all_eps]):.0f} "
+            f"| {np.mean([e['steps'] for e in eps]):.0f} | {agg.iqm:.0f} {agg.ci()} "
+            f"| {np.mean([e['terminated'] for e in eps]):.0%} |"
         )
 
     lcrs = ctx.records([lcrs_spec(plan, 1.0, t) for t in range(n)])
@@ -547,6 +552,18 @@ def deep_budget(ctx: Context) -> list[str]:
                 f"100 training episodes against LCRS's {ref:.0f} over its last 100 (ratio {last / ref:.2f}, "
                 f"{len(recs)} trial{'s' if len(recs) != 1 else ''})."
             )
+    # The CNN rule: each later agent of deep_long_agents on the same observations against the first, at the top
+    # factor, once both have every trial.
+    base_name = plan.deep_long_agents[0]
+    base = found.get(f"budget {base_name} {top}", [])
+    for other in plan.deep_long_agents[1:]:
+        recs = found.get(f"budget {other} {top}", [])
+        if REGISTRY[other].target != REGISTRY[base_name].target or len(recs) < n or len(base) < n:
+            continue
+        v = verdicts.cnn_default(other, base_name, scores(recs), scores(base))
+        ctx.decided[f"cnn {other}"] = v
+        md += [f"The rule, for {verdicts.RULES['cnn']} On {top[1:]} x: **{v.outcome}**: {v.evidence}.", ""]
+        ctx.findings.append(v.line() + ".")
     return md
 
 

@@ -22,6 +22,8 @@ SPEARMAN_FALL = -0.7
 """Fig. 4: a falling curve has Spearman(theta, IQM) at most this."""
 FIG5_BAND = (0.85, 1.15)
 """Fig. 5: "almost equal to 1" is a ratio within this band."""
+CNN_TOLERANCE = 1.05
+"""The egocentric CNN's rule: "at least as well" allows a ratio of steps up to this."""
 
 RULES: dict[str, str] = {
     "Fig. 4": (
@@ -53,6 +55,12 @@ RULES: dict[str, str] = {
         "gap is IQM(test) / IQM(train) of T80 / lower bound, 95 % CI (each side resampled). It is closed at N when "
         "the CI holds 1 or lies below it; the gap closes at the smallest N from which it is closed at every larger "
         "N, and stays open if it is open at N = all."
+    ),
+    "cnn": (
+        "which egocentric CNN is PPOVector's default (the package's question, issue 31): the candidate replaces "
+        "the default if it learns at least as well on the 10 x run. A trial's score is its mean steps over its "
+        "last 100 training episodes; the ratio IQM(candidate) / IQM(default) over trials, 95 % CI (each side "
+        "resampled). At least as well: the ratio at most 1.05 and its CI reaching 1 or lying below it."
     ),
 }
 """Each claim's rule in one paragraph: docs/paper-notes.md prints them (docs/generated/verdict_rules.md)."""
@@ -205,3 +213,15 @@ def gap_closes(what: str, gaps: Mapping[int | None, tuple[float, float, float]])
     else:
         outcome = f"the gap closes at N = {'all' if at is None else at}"
     return Verdict(what, "where does the test/train gap close?", outcome, "test / train IQM ratio [95 % CI]", figures)
+
+
+def cnn_default(candidate: str, default: str, cand: Sequence[float], base: Sequence[float]) -> Verdict:
+    """The egocentric CNN's rule (:data:`RULES`, "cnn"): per-trial scores of the candidate and the default."""
+    r, lo, hi = stats.ratio_of_iqms(np.asarray(cand, dtype=float), np.asarray(base, dtype=float))
+    ok = r <= CNN_TOLERANCE and lo <= 1.0
+    outcome = f"{candidate} {'learns at least' if ok else 'does not learn'} as well as {default}"
+    evidence = (
+        f"{r:.3f} [{lo:.3f}, {hi:.3f}] ({len(cand)} and {len(base)} trials; IQM {stats.iqm(cand):.0f} and "
+        f"{stats.iqm(base):.0f} steps)"
+    )
+    return Verdict("Egocentric CNN", f"{candidate} against {default}", outcome, "ratio of IQMs [95 % CI]", evidence)
