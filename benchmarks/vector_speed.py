@@ -95,18 +95,19 @@ def targets(steps: int, rounds: int) -> None:
         for k, (env_id, kw) in cases.items()
     }
     best = dict.fromkeys(cases, 0.0)
+    single = 0.0  # the single CartPole-v1 in the same rounds: a ratio's two sides from the same machine state
     for r in range(rounds):
         for k, e in envs.items():
             best[k] = max(best[k], rate(e, max(steps, n), seed=r))
+        single = max(single, cartpole_rate())
     cart, plain = best["CartPoleVectorEnv (Gymnasium's NumPy batching)"], best["SweepField-v0"]
-    single = cartpole_rate()
     backend = "numba kernels" if kernels.AVAILABLE else "NumPy (numba not installed)"
     threads = kernels.threads()
     print(f"targets at N = {n}, env-steps/s (best of {rounds}), default backend: {backend}, {threads} threads:")
     for k, v in best.items():
         print(f"  {k:48s} {v:10.0f}")
     ego = best["SweepField-Egocentric-v0"]
-    print(f"  single CartPole-v1 (random actions)              {single:10.0f}")
+    print(f"  single CartPole-v1 (random actions)              {single:10.0f}  (best of the same rounds)")
     print(f"  SweepField-v0 / CartPoleVectorEnv:       {plain / cart:5.2f}   (target >= 1.0)")
     print(f"  Noisy / SweepField-v0:                   {best['SweepField-Noisy-v0'] / plain:5.2f}   (target >= 0.7)")
     print(f"  Egocentric / single CartPole-v1:         {ego / single:5.2f}   (target >= 0.35)")

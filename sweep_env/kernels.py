@@ -69,7 +69,7 @@ class Tables(NamedTuple):
     known: np.ndarray
     """(n, cells) int8: each env's sensed map (observations.EgoBatch.known); a dummy without maps."""
     blocks4: np.ndarray
-    """(n, 3, rows, columns) int32: the block counts at 4 px per cell (EgoBatch.blocks[4]); a dummy without."""
+    """(n, 3, rows, columns) int16: the block counts at 4 px per cell (EgoBatch.blocks[4]); a dummy without."""
     blocks16: np.ndarray
     runs: np.ndarray
     """(8, R, 2): per heading the front field's runs of row-contiguous cells (start offset, length): cell_runs."""

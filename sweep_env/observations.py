@@ -36,6 +36,9 @@ EGO_SIZE = 36  # cells a side: the smallest image Stable-Baselines3's NatureCNN 
 EGO_SCALES = (1, 4, 16)  # px per cell
 EGO_CHANNELS = ("swept", "obstacle", "unknown")
 EGO_COUNTS = ("swept", "obstacle", "free")  # what the block counts hold (unknown = the rest)
+COUNT_DTYPES = dict.fromkeys(EGO_SCALES[1:], np.dtype(np.int16))
+"""Per scale, the block counts' integer type: int16 holds 16 * 16 and the frontier counts' -1; one type for
+every scale, so the compiled crop runs one loop over both (int8 at 4 px made it a call per scale: slower)."""
 FEATURES = ("front", "left", "right", "front_swept", "sin_heading", "cos_heading", "alpha")
 UNKNOWN, FREE, OBSTACLE = 0, 1, 2
 
@@ -136,7 +139,7 @@ class EgoMaps:
         self.counts = {}
         for s in EGO_SCALES[1:]:
             shape = (-(-lay.shape[0] // s), -(-lay.shape[1] // s))
-            self.counts[s] = {c: np.zeros(shape, dtype=np.int32) for c in self.channels}
+            self.counts[s] = {c: np.zeros(shape, dtype=COUNT_DTYPES[s]) for c in self.channels}
 
     def _zero_counts(self) -> None:
         for by_channel in self.counts.values():
@@ -385,7 +388,9 @@ class EgoBatch:
         self.channels = channels
         self.known = np.zeros((n, h * w), dtype=np.int8)
         self.frontier = np.zeros((n, h * w), dtype=np.int8) if "frontier" in channels else None
-        self.blocks = {s: np.zeros((n, len(channels), -(-h // s), -(-w // s)), dtype=np.int32) for s in EGO_SCALES[1:]}
+        self.blocks = {
+            s: np.zeros((n, len(channels), -(-h // s), -(-w // s)), dtype=COUNT_DTYPES[s]) for s in EGO_SCALES[1:]
+        }
         """Per scale, (n, channel, block row, block column): the counts of ``channels`` (EGO_COUNTS, then
         ``"frontier"`` where it is shown), in that channel order."""
         self.counts = {s: {c: a[:, k] for k, c in enumerate(channels)} for s, a in self.blocks.items()}
