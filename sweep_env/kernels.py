@@ -26,6 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from sweep_env import noise
+from sweep_env.config import check_int
 from sweep_env.dynamics import RAD
 
 try:
@@ -951,3 +952,16 @@ def ego_crops(t: Tables, envs: np.ndarray, cells: np.ndarray, headings: np.ndarr
 def threads() -> int:
     """The threads the parallel kernels use (numba's; 1 without numba)."""
     return numba.get_num_threads() if numba is not None else 1
+
+
+def max_threads() -> int:
+    """The most threads the parallel kernels can use: numba's launch count (the cores, or
+    ``NUMBA_NUM_THREADS``); 1 without numba."""
+    return numba.config.NUMBA_NUM_THREADS if numba is not None else 1
+
+
+def set_threads(n: int) -> None:
+    """Run the parallel kernels on ``n`` threads (1 to :func:`max_threads`) from now on, in the calling thread."""
+    check_int("n", n, 1, max_threads())
+    if numba is not None:
+        numba.set_num_threads(n)

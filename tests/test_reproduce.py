@@ -335,6 +335,19 @@ def test_workers_exit_when_their_driver_is_killed(tmp_path):
     assert alive == []
 
 
+def test_pool_workers_share_the_cores_among_the_parallel_kernels():
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from sweep_env import kernels
+
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(1, mp_context=ctx, initializer=jobs._exit_with, initargs=(os.getpid(), 1)) as pool:
+        assert pool.submit(kernels.threads).result() == 1  # numba's default would be one thread per core
+    with pytest.raises(ValueError, match=r"n must be an integer \[1, \d+\], got 0"):
+        kernels.set_threads(0)
+
+
 def test_killed_run_leaves_no_partial_file(tmp_path):
     folder = tmp_path / "runs"
     proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(folder)], stdout=subprocess.PIPE, text=True)

@@ -163,11 +163,17 @@ def check_reachable(address: str, timeout: float = 5.0) -> None:
         raise ValueError(f"cannot reach a Ray cluster at --ray {address}: {err}") from None
 
 
-def _exit_with(parent: int) -> None:
+def _exit_with(parent: int, threads: int) -> None:
     """Worker initializer: exit when the driver is gone (killed with SIGKILL, a pool's workers would wait for
-    ever: each holds a writing end of its own call queue, so it never reads end-of-file)."""
+    ever: each holds a writing end of its own call queue, so it never reads end-of-file), and run the parallel
+    kernels on ``threads`` threads (the workers share the cores: the egocentric kernels ran 5x slower with
+    numba's one thread per core in each of two workers on two cores, docs/design.md)."""
     import threading
     import time
+
+    from sweep_env import kernels
+
+    kernels.set_threads(min(threads, kernels.max_threads()))
 
     def watch() -> None:
         while os.getppid() == parent:
@@ -175,6 +181,14 @@ def _exit_with(parent: int) -> None:
         os._exit(1)
 
     threading.Thread(target=watch, daemon=True, name="exit-with-driver").start()
+
+
+def _job_on_one_core(spec: RunSpec, budget: int | None) -> tuple[dict[str, Any], dict[str, bytes]]:
+    """``_job`` as a Ray task of one CPU: the parallel kernels on one thread."""
+    from sweep_env import kernels
+
+    kernels.set_threads(1)
+    return _job(spec, budget)
 
 
 class Executor:
@@ -195,8 +209,9 @@ class Executor:
                 done(spec, _job(spec, budget))
         else:
             ctx = multiprocessing.get_context("spawn")
+            threads = max(1, (os.cpu_count() or 1) // self.workers)
             with ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=ctx, initializer=_exit_with, initargs=(os.getpid(),)
+                max_workers=self.workers, mp_context=ctx, initializer=_exit_with, initargs=(os.getpid(), threads)
             ) as pool:
                 pending = {pool.submit(_job, s, b): s for s, b in calls}
                 while pending:
@@ -218,7 +233,7 @@ class Executor:
                     ray.init(address=self.ray_address, log_to_driver=False)
                 except ConnectionError as err:
                     raise ValueError(f"cannot connect to a Ray cluster at --ray {self.ray_address}: {err}") from None
-        remote = ray.remote(num_cpus=1)(_job)
+        remote = ray.remote(num_cpus=1)(_job_on_one_core)
         pending = {remote.remote(s, b): s for s, b in calls}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
