@@ -194,8 +194,8 @@ class SweepFieldVectorEnv(VectorEnv):
             self.ego_batch = observations.EgoBatch(n, lay.shape, observations.counted_channels(cfg))
         ego = self.egos is not None
         known = self.ego_batch.known if ego else np.zeros((1, 1), dtype=np.int8)
-        dummy = {s: np.zeros((1, 3, 1, 1), dtype=t) for s, t in observations.COUNT_DTYPES.items()}
-        blocks = self.ego_batch.blocks if ego else dummy
+        dummy = np.zeros((1, 3, 1, 1), dtype=observations.COUNT_DTYPE)
+        blocks = self.ego_batch.blocks if ego else dict.fromkeys((4, 16), dummy)
         self.tables = kernels.Tables(
             *(self.flat_state, self.base, self.band_cm, self.sense_cm, self.reach_bits, self.env_slot, nc),
             *(self.move_flat, self.move_cells, self.move_dx, self.move_dy, self.footprint, self.front, self.front_len),

@@ -13,7 +13,7 @@ import pytest
 from baselines import Heuristic, RandomBounce, RandomPolicy
 from baselines.experiments.metrics import summarize
 from baselines.experiments.protocol import run_trial
-from baselines.experiments.registry import REGISTRY, entry
+from baselines.experiments.registry import REGISTRY, AgentEntry, entry
 from lcrs_agent import Policy, run_episode
 from sweep_env import FORWARD, ROTATE_LEFT, decode_obs
 
@@ -116,6 +116,12 @@ def test_protocol_errors():
     kinds = {"lcrs", "fixed", "planner", "sb3", "vector"}
     for name, e in REGISTRY.items():  # derived from the registry: an agent a user adds keeps this green
         assert entry(name) is e and e.name == name and e.kind in kinds and e.description
+        if e.kind == "vector":  # its settings are PPOVectorConfig's
+            from baselines.ppo_vector import PPOVectorConfig
+
+            assert PPOVectorConfig(obs_mode=e.target, **e.config).obs_mode == e.target
+    with pytest.raises(ValueError, match="config cannot set obs_mode"):
+        AgentEntry("mine", "vector", "features", "a PPO", config={"obs_mode": "egocentric"})
 
 
 def test_trial_uses_layout_seed_i_and_agent_seed_i():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sweep_env import kernels, noise
+from sweep_env import kernels, noise, observations
 from sweep_env.vector import SweepFieldVectorEnv
 
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba (the fast extra) is not installed")
@@ -133,7 +133,8 @@ def test_kernels_count_by_hand():
     band = np.full((1, 8, 8), 5, dtype=np.uint8)  # (slot, cell, heading)
     band[0, 3, 0] = 1  # facing east from cell 3 the body touches an obstacle within one step
     reach = np.packbits(np.ones(8, dtype=bool), bitorder="little")[None]  # every cell reachable, as bits
-    known, b4, b16 = np.zeros((1, 8), np.int8), np.zeros((1, 3, 1, 2), np.int32), np.zeros((1, 3, 1, 1), np.int32)
+    counts = observations.COUNT_DTYPE  # the vector env's type: the kernels compiled for it, not another
+    known, b4, b16 = np.zeros((1, 8), np.int8), np.zeros((1, 3, 1, 2), counts), np.zeros((1, 3, 1, 1), counts)
     footprint = np.array([0, 1])  # the robot's cell and the next; a 1-cell move adds the next one
     t = kernels.Tables(
         *(state, zero, band, band, reach, zero, 8, ones, ones, ones * 10.0, ones * 0.0),

@@ -341,6 +341,7 @@ def test_pool_workers_share_the_cores_among_the_parallel_kernels():
 
     from sweep_env import kernels
 
+    assert [jobs.kernel_threads(w, cores=8) for w in (1, 2, 3, 8, 16)] == [8, 4, 2, 1, 1]
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(1, mp_context=ctx, initializer=jobs._exit_with, initargs=(os.getpid(), 1)) as pool:
         assert pool.submit(kernels.threads).result() == 1  # numba's default would be one thread per core
@@ -364,3 +365,30 @@ def test_killed_run_leaves_no_partial_file(tmp_path):
     specs = [RunSpec("random", t, 40, TINY_ENV) for t in range(len(finished) + 2)]
     res = execute(specs, folder)
     assert len(res) == len(specs) and not list(Path(folder).glob(".tmp-*"))
+
+
+def test_deep_budget_section_scores_trials_and_applies_the_cnn_rule_once_all_are_in(tmp_path):
+    from baselines.experiments.plan import FULL, deep_spec
+    from baselines.experiments.report import Context, deep_budget
+
+    def rec(steps: list[int]) -> TrialRecord:
+        eps = [{"steps": s, "ret": 0.0, "terminated": True, "coverage": 0.8} for s in steps]
+        return TrialRecord("x", 0, 0, 0, eps, budget_steps=sum(steps), seconds=1.0)
+
+    plain, scales = FULL.deep_long_agents
+    found = {deep_spec(FULL, plain, t, 10.0).key: rec([1000 + 10 * t] * 120) for t in range(3)}
+    found |= {deep_spec(FULL, scales, t, 10.0).key: rec([900 + 10 * t] * 120) for t in range(2)}
+    found[deep_spec(FULL, scales, 0, 1.0).key] = rec([])  # a trial that finished no episode has no score
+
+    def report(runs: dict[str, TrialRecord]) -> tuple[str, Context]:
+        ctx = Context(FULL, tmp_path, tmp_path, runs.get)
+        return "\n".join(deep_budget(ctx)), ctx
+
+    md, ctx = report(found)
+    assert f"| {scales} | 1 x | 1 | 0 | 1 s | 0 | - | - | - | - |" in md
+    assert f"| {plain} | 10 x | 3 | 363,600 | 3 s | 360 | 1010 | 1010 | 1010 [1000, 1020] | 100% |" in md
+    assert "waits for its trials: 2 and 3 of 3 trials scored" in md and not any("CNN" in f for f in ctx.findings)
+    found[deep_spec(FULL, scales, 2, 10.0).key] = rec([920] * 120)
+    md, ctx = report(found)
+    assert f"**{scales} learns at least as well as {plain}**: 0.901 [0.889, 0.914]" in md
+    assert any(f.startswith("**Egocentric CNN**") for f in ctx.findings)

@@ -121,6 +121,8 @@ def test_cnn_rule_takes_the_candidate_only_when_it_learns_at_least_as_well():
     # 30 % more steps: not
     worse = verdicts.cnn_default("scales", "plain", [1300.0, 1350.0, 1400.0], plain)
     assert worse.outcome == "scales does not learn as well as plain" and worse.evidence.startswith("1.298 [")
+    # within the tolerance but significantly worse: a CI above 1
+    assert "does not" in verdicts.cnn_default("scales", "plain", [1082.0] * 3, [1040.0] * 3).outcome
     # a ratio of 1.065 is over the tolerance though its wide CI reaches 1
     wide = verdicts.cnn_default("scales", "plain", [700.0, 1122.0, 1500.0], [800.0, 1020.0, 1300.0])
     assert wide.evidence.startswith("1.065 [0.6") and "does not" in wide.outcome

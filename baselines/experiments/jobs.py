@@ -183,6 +183,14 @@ def _exit_with(parent: int, threads: int) -> None:
     threading.Thread(target=watch, daemon=True, name="exit-with-driver").start()
 
 
+def kernel_threads(workers: int, cores: int | None = None) -> int:
+    """The parallel kernels' threads in each of ``workers`` processes sharing ``cores`` (default: the cores this
+    process may run on, as numba counts them)."""
+    if cores is None:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, cores // workers)
+
+
 def _job_on_one_core(spec: RunSpec, budget: int | None) -> tuple[dict[str, Any], dict[str, bytes]]:
     """``_job`` as a Ray task of one CPU: the parallel kernels on one thread."""
     from sweep_env import kernels
@@ -209,7 +217,7 @@ class Executor:
                 done(spec, _job(spec, budget))
         else:
             ctx = multiprocessing.get_context("spawn")
-            threads = max(1, (os.cpu_count() or 1) // self.workers)
+            threads = kernel_threads(self.workers)
             with ProcessPoolExecutor(
                 max_workers=self.workers, mp_context=ctx, initializer=_exit_with, initargs=(os.getpid(), threads)
             ) as pool:

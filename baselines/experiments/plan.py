@@ -117,8 +117,8 @@ class Plan:
     """SB3 budget per trial; None: the steps of the LCRS (theta = 100 %) run of the same trial."""
     deep_long_agents: tuple[str, ...] = ("ppo_vector_egocentric", "ppo_vector_egocentric_scales")
     """Deep learners that also train on ``deep_long_factors`` times the LCRS run's steps, ``deep_long_trials``
-    trials: does a deep learner catch up with more experience than LCRS had, and which egocentric CNN learns
-    better (the verdict rule "cnn")?"""
+    trials: does a deep learner catch up with more experience than LCRS had? The report applies the verdict rule
+    "cnn" to each later egocentric agent with a ``cnn`` of its own against the first, on the default CNN."""
     deep_long_factors: tuple[float, ...] = (1.0, 10.0)
     deep_long_trials: int = 3
     env_kwargs: dict[str, Any] = field(default_factory=lambda: {"max_episode_steps": 30_000})

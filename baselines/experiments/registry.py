@@ -44,6 +44,9 @@ class AgentEntry:
     def __post_init__(self) -> None:
         if self.config and self.kind != "vector":
             raise ValueError(f"agent {self.name!r}: config applies to 'vector' agents, not kind {self.kind!r}")
+        fixed = sorted({"obs_mode", "env_kwargs"} & set(self.config))
+        if fixed:  # the target is the obs_mode; env keywords go in `env`
+            raise ValueError(f"agent {self.name!r}: config cannot set {', '.join(fixed)} (use target and env)")
 
     @property
     def evaluation_policy(self) -> str:

@@ -491,6 +491,14 @@ def experiment3(ctx: Context) -> list[str]:
     return md
 
 
+def cnn_pair(base: str, other: str) -> bool:
+    """Whether the rule 'cnn' compares ``other`` with ``base``: both egocentric PPOVector agents, ``base`` on the
+    default CNN and ``other`` on another (``AgentEntry.config``)."""
+    a, b = REGISTRY[base], REGISTRY[other]
+    ego = all(e.kind == "vector" and e.target == "egocentric" for e in (a, b))
+    return ego and "cnn" not in a.config and b.config.get("cnn", "plain") != "plain"
+
+
 def deep_budget(ctx: Context) -> list[str]:
     """Deep learners on more steps than LCRS had (``plan.deep_long_agents``), beside LCRS and SB3's PPO."""
     plan = ctx.plan
@@ -503,10 +511,12 @@ def deep_budget(ctx: Context) -> list[str]:
     md = [
         "## Deep RL on more experience than LCRS had",
         "",
-        f"{', '.join(plan.deep_long_agents)} trains on {' and '.join(f'{f:g}' for f in plan.deep_long_factors)} "
-        f"times {basis}, {n} trial{'s' if n != 1 else ''} (rows: sums and means over them). Mean steps to the "
-        "goal over all its training episodes and over the last 100 of them (from its 16 envs), beside LCRS's "
-        "episodes and SB3's `ppo` (on 1 x) of the same trials.",
+        f"{', '.join(plan.deep_long_agents)} train{'s' if len(plan.deep_long_agents) == 1 else ''} on "
+        f"{' and '.join(f'{f:g}' for f in plan.deep_long_factors)} times {basis}, {n} trial{'s' if n != 1 else ''}"
+        ", beside LCRS's episodes and SB3's `ppo` (on 1 x) of the same trials. Per row: the trials found, sums of "
+        "env steps, wall time and episodes over them, mean steps to the goal over all training episodes and over "
+        "each trial's last 100 (from its 16 envs), and the IQM over trials of each trial's last-100 mean with its "
+        "95 % CI (trials without an episode left out).",
         "",
         "| agent | budget | trials | env steps | wall time | episodes | mean steps, all | mean steps, last 100 "
         "| IQM over trials [95 % CI] | completed, last 100 |",
@@ -517,16 +527,19 @@ def deep_budget(ctx: Context) -> list[str]:
         return [e for r in recs for e in r.episodes[-100:]]
 
     def scores(recs: list[TrialRecord]) -> list[float]:
-        return [float(np.mean([e["steps"] for e in r.episodes[-100:]])) for r in recs]
+        """Each trial's mean steps over its last 100 training episodes (a trial that finished none has no score)."""
+        return [float(np.mean([e["steps"] for e in r.episodes[-100:]])) for r in recs if r.episodes]
+
+    def mean(key: str, es: list[dict[str, Any]], fmt: str) -> str:
+        return format(float(np.mean([e[key] for e in es])), fmt) if es else "-"
 
     def row(name: str, budget: str, recs: list[TrialRecord]) -> str:
-        eps, all_eps = last100(recs), [e for r in recs for e in r.episodes]
-        agg = stats.aggregate(scores(recs))
+        eps, all_eps, mine = last100(recs), [e for r in recs for e in r.episodes], scores(recs)
+        iqm = f"{stats.aggregate(mine).iqm:.0f} {stats.aggregate(mine).ci()}" if mine else "-"
         return (
             f"| {name} | {budget} | {len(recs)} | {sum(r.budget_steps for r in recs):,} "
-            f"| {sum(r.seconds for r in recs):.0f} s | {len(all_eps)} | {np.mean([e['steps'] for e in all_eps]):.0f} "
-            f"| {np.mean([e['steps'] for e in eps]):.0f} | {agg.iqm:.0f} {agg.ci()} "
-            f"| {np.mean([e['terminated'] for e in eps]):.0%} |"
+            f"| {sum(r.seconds for r in recs):.0f} s | {len(all_eps)} | {mean('steps', all_eps, '.0f')} "
+            f"| {mean('steps', eps, '.0f')} | {iqm} | {mean('terminated', eps, '.0%')} |"
         )
 
     lcrs = ctx.records([lcrs_spec(plan, 1.0, t) for t in range(n)])
@@ -543,25 +556,28 @@ def deep_budget(ctx: Context) -> list[str]:
             md.append(row(label.split()[1], f"{label.split()[2][1:]} x", recs))
     md.append("")
     top = f"x{max(plan.deep_long_factors):g}"
-    ref = float(np.mean([e["steps"] for e in last100(lcrs)])) if lcrs else float("nan")
+    ref = float(np.mean([e["steps"] for e in last100(lcrs)])) if last100(lcrs) else float("nan")
     for label, recs in found.items():
-        if recs and lcrs and label.endswith(top):
+        if last100(recs) and last100(lcrs) and label.endswith(top):
             last = float(np.mean([e["steps"] for e in last100(recs)]))
             ctx.findings.append(
                 f"{label.split()[1]} on {top[1:]} x LCRS's step budget: {last:.0f} steps per episode over its last "
                 f"100 training episodes against LCRS's {ref:.0f} over its last 100 (ratio {last / ref:.2f}, "
                 f"{len(recs)} trial{'s' if len(recs) != 1 else ''})."
             )
-    # The CNN rule: each later agent of deep_long_agents on the same observations against the first, at the top
-    # factor, once both have every trial.
+    # The CNN rule: an egocentric PPOVector with a cnn of its own against the first deep_long agent (the default
+    # cnn), at the top factor, once both have a score on every trial.
     base_name = plan.deep_long_agents[0]
-    base = found.get(f"budget {base_name} {top}", [])
+    base = scores(found.get(f"budget {base_name} {top}", []))
     for other in plan.deep_long_agents[1:]:
-        recs = found.get(f"budget {other} {top}", [])
-        if REGISTRY[other].target != REGISTRY[base_name].target or len(recs) < n or len(base) < n:
+        if not cnn_pair(base_name, other):
             continue
-        v = verdicts.cnn_default(other, base_name, scores(recs), scores(base))
-        ctx.decided[f"cnn {other}"] = v
+        mine = scores(found.get(f"budget {other} {top}", []))
+        if len(mine) < n or len(base) < n:
+            wait = f"{len(mine)} and {len(base)} of {n} trials scored"
+            md += [f"The rule 'cnn' ({other} against {base_name}) waits for its trials: {wait}.", ""]
+            continue
+        v = verdicts.cnn_default(other, base_name, mine, base)
         md += [f"The rule, for {verdicts.RULES['cnn']} On {top[1:]} x: **{v.outcome}**: {v.evidence}.", ""]
         ctx.findings.append(v.line() + ".")
     return md
