@@ -535,7 +535,8 @@ def deep_budget(ctx: Context) -> list[str]:
 
     def row(name: str, budget: str, recs: list[TrialRecord]) -> str:
         eps, all_eps, mine = last100(recs), [e for r in recs for e in r.episodes], scores(recs)
-        iqm = f"{stats.aggregate(mine).iqm:.0f} {stats.aggregate(mine).ci()}" if mine else "-"
+        agg = stats.aggregate(mine) if mine else None
+        iqm = f"{agg.iqm:.0f} {agg.ci()}" if agg else "-"
         return (
             f"| {name} | {budget} | {len(recs)} | {sum(r.budget_steps for r in recs):,} "
             f"| {sum(r.seconds for r in recs):.0f} s | {len(all_eps)} | {mean('steps', all_eps, '.0f')} "
