@@ -115,7 +115,12 @@ def test_plan_checks_the_deep_budget_fields_and_old_quick_folders_keep_their_pla
 def test_experiment_6_gives_each_kind_its_seeds_and_suites():
     from baselines.experiments.plan import generalize_runs, levels_runs
 
-    plan = Plan(gen_learners=("lcrs", "ppo"), gen_fixed=("ba_star", "random_bounce"), gen_seeds=3, gen_sb3_seeds=2)
+    plan = Plan(
+        gen_learners=("lcrs", "ppo", "ppo_vector_egocentric"),
+        gen_fixed=("ba_star", "random_bounce"),
+        gen_seeds=3,
+        gen_sb3_seeds=2,
+    )
     runs: dict[tuple[str, str], list[int]] = {}
     for suite, agent, seed, spec in generalize_runs(plan):
         runs.setdefault((agent, suite), []).append(seed)
@@ -124,12 +129,15 @@ def test_experiment_6_gives_each_kind_its_seeds_and_suites():
         ("lcrs", "heldout-v1"): [0, 1, 2],
         ("lcrs", "indist-v1"): [0] * 5 + [1] * 5 + [2] * 5,  # one run per family's training set
         ("ppo", "heldout-v1"): [0, 1],  # SB3's: its own seeds, on gen_sb3_suites
+        ("ppo_vector_egocentric", "heldout-v1"): [0, 1],  # in gen_slow: SB3's terms
         ("ba_star", "heldout-v1"): [0],  # a planner: one seed; its indist-v1 episodes are these
         ("random_bounce", "heldout-v1"): [0, 1, 2],
     }
     assert len(levels_runs(plan)) == 2 * 3 * 2 * 5  # 2 agents x 3 seeds x 2 families x 5 training-set sizes
     with pytest.raises(ValueError, match="gen_sb3_seeds must be >= 1, got 0"):
         Plan(gen_sb3_seeds=0)
+    with pytest.raises(ValueError, match="gen_slow: unknown agent 'ppo_egocentric_vector'"):
+        Plan(gen_slow=("ppo_egocentric_vector",))
 
 
 def test_spearman():

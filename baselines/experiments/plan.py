@@ -143,7 +143,7 @@ class Plan:
     noise_motion: tuple[float, ...] = (1.0, 2.0)
     """``motion_noise`` levels (a number s: step-length std s px and heading std s degrees)."""
     noise_sensor: tuple[float, ...] = (5.0,)
-    gen_learners: tuple[str, ...] = ("lcrs", "sarsa_s", "ppo_vector", "ppo", "dqn")
+    gen_learners: tuple[str, ...] = ("lcrs", "sarsa_s", "ppo_vector", "ppo", "dqn", "ppo_vector_egocentric")
     """Experiment 6 and the leaderboard: these learners, ``gen_seeds`` seeds each (SB3's: ``gen_sb3_seeds``), on
     every suite of ``gen_suites`` (SB3's: ``gen_sb3_suites``), at ``gen_budget`` env steps (None: the suite's,
     1M); ``gen_fixed`` with ``gen_seeds`` seeds, a planner with one (its only random choice is a rare fallback
@@ -155,6 +155,9 @@ class Plan:
     gen_sb3_suites: tuple[str, ...] = ("heldout-v1",)
     """SB3's PPO trains about 900 steps/s on one core: indist-v1's five training sets at 1M steps each would take
     it past 7 h for three seeds."""
+    gen_slow: tuple[str, ...] = ("ppo_vector_egocentric",)
+    """Learners of ``gen_learners`` that train about as slowly as SB3's (the egocentric PPO's CNN: 2-4k env
+    steps/s): they too take ``gen_sb3_seeds`` seeds on ``gen_sb3_suites``."""
     gen_budget: int | None = None
     gen_limit: int | None = None
     """The first ``gen_limit`` layouts of each track (a quick look), None: every layout."""
@@ -173,6 +176,7 @@ class Plan:
             "noise_agents",
             "gen_learners",
             "gen_fixed",
+            "gen_slow",
             "levels_agents",
         ):
             for a in getattr(self, name):
@@ -198,14 +202,20 @@ class Plan:
                     raise ValueError(f"{name}: {err}") from None
         get_suite("levels-v1").select(families=list(self.levels_families))
 
+    def gen_slow_of(self, agent: str) -> bool:
+        """Whether ``agent`` trains on experiment 6's SB3 terms: an SB3 learner or one of ``gen_slow``."""
+        return entry(agent).kind == "sb3" or agent in self.gen_slow
+
     def gen_seeds_of(self, agent: str) -> int:
-        """Experiment 6's seeds of ``agent``: ``gen_sb3_seeds`` for SB3's, one for a planner, else ``gen_seeds``."""
-        kind = entry(agent).kind
-        return self.gen_sb3_seeds if kind == "sb3" else 1 if kind == "planner" else self.gen_seeds
+        """Experiment 6's seeds of ``agent``: ``gen_sb3_seeds`` for SB3's and ``gen_slow``, one for a planner,
+        else ``gen_seeds``."""
+        if self.gen_slow_of(agent):
+            return self.gen_sb3_seeds
+        return 1 if entry(agent).kind == "planner" else self.gen_seeds
 
     def gen_suites_of(self, agent: str) -> tuple[str, ...]:
-        """Experiment 6's suites of ``agent``: ``gen_sb3_suites`` for SB3's, else ``gen_suites``."""
-        return self.gen_sb3_suites if entry(agent).kind == "sb3" else self.gen_suites
+        """Experiment 6's suites of ``agent``: ``gen_sb3_suites`` for SB3's and ``gen_slow``, else ``gen_suites``."""
+        return self.gen_sb3_suites if self.gen_slow_of(agent) else self.gen_suites
 
     @property
     def window(self) -> tuple[int, int]:
@@ -261,6 +271,7 @@ class Plan:
                 "noise_sensor",
                 "gen_learners",
                 "gen_fixed",
+                "gen_slow",
                 "gen_suites",
                 "gen_sb3_suites",
                 "levels_agents",

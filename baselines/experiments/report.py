@@ -861,11 +861,11 @@ def experiment6(ctx: Context) -> list[str]:
     blocks = {"heldout-v1": "cross-family (trained on `rects`)", "indist-v1": "in-family (trained on the family)"}
     scores = {suite: family_scores(by_agent) for suite, by_agent in results.items()}
     limit = f" (here only the first {plan.gen_limit} of each family)" if plan.gen_limit else ""
-    sb3 = [a for a in plan.gen_learners if REGISTRY[a].kind == "sb3"]
+    slow = [a for a in plan.gen_learners if plan.gen_slow_of(a)]
     sb3_words = (
-        f" ({', '.join(sb3)}: {plan.gen_sb3_seeds} seeds on {', '.join(plan.gen_sb3_suites)} only, since SB3's PPO "
-        "trains at about 900 steps/s)"
-        if sb3
+        f" ({', '.join(slow)}: {plan.gen_sb3_seeds} seeds on {', '.join(plan.gen_sb3_suites)} only, since SB3's "
+        "PPO trains at about 900 steps/s and the egocentric PPO at 2-4k)"
+        if slow
         else ""
     )
     md = [
