@@ -44,6 +44,7 @@ def main() -> None:
     runs = [("features", n, "plain", 1, args.features_steps) for n in args.num_envs]
     n0 = args.num_envs[0]
     runs += [("egocentric", n0, cnn, t, args.egocentric_steps) for cnn in ("plain", "scales") for t in (1, 2)]
+    default_cnn = PPOVectorConfig(obs_mode="egocentric").cnn
     bare_rates: dict[tuple[str, int], float] = {}
     for mode, n, cnn, threads, steps in runs:
         cfg = PPOVectorConfig(obs_mode=mode, num_envs=n, cnn=cnn, threads=threads)
@@ -55,11 +56,17 @@ def main() -> None:
         if (mode, n) not in bare_rates:
             bare_rates[mode, n] = vector_rate(args.env_id, n, min(steps, 50_000), obs_mode=mode)
         print(
-            f"| {mode} | {n} | {cnn if mode == 'egocentric' else '-'} | {threads} | {agent.num_timesteps:,} "
+            f"| {mode} | {n} | {_cnn_label(mode, cnn, default_cnn)} | {threads} | {agent.num_timesteps:,} "
             f"| {agent.num_timesteps / wall:,.0f} | {tm.env / wall:.0%} | {tm.forward / wall:.0%} "
             f"| {tm.update / wall:.0%} | {bare_rates[mode, n]:,.0f} |"
         )
     print("\ntargets (issue 31): features >= 30 000 env-steps/s, egocentric >= 4 000")
+
+
+def _cnn_label(mode: str, cnn: str, default: str) -> str:
+    if mode != "egocentric":
+        return "-"
+    return f"{cnn} (default)" if cnn == default else cnn
 
 
 if __name__ == "__main__":
