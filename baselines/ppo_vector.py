@@ -6,8 +6,8 @@ advantages, ``update_epochs`` epochs of clipped-surrogate minibatch updates, a l
 normalised advantages, a clipped gradient norm. Two observation modes:
 
 * ``features``: the 7 numbers of ``obs_mode="features"`` into two 64-64 tanh MLPs (actor, critic);
-* ``egocentric``: the maps of ``obs_mode="egocentric"`` through a small CNN (``cnn``: per scale, or plain), joined
-  with the features, then the same heads.
+* ``egocentric``: the maps of ``obs_mode="egocentric"`` through a small CNN (``cnn``: per scale by default, or
+  plain), joined with the features, then the same heads.
 
 Autoreset. The vector env runs in ``AutoresetMode.NEXT_STEP``: after a step that ends an episode in env i,
 the next step of env i returns that env's reset observation and ignores the action. That step is not a
@@ -45,7 +45,7 @@ from sweep_env.observations import EGO_SCALES
 from sweep_env.runner import EpisodeResult
 
 OBS_MODES = ("features", "egocentric")
-CNNS = ("scales", "plain")
+CNNS = ("auto", "scales", "plain")
 DEVICES = ("auto", "cpu", "cuda")
 FORMAT = "sweepfield-ppo-vector"
 VERSION = 1
@@ -70,14 +70,15 @@ class PPOVectorConfig:
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
     hidden: int = 64
-    cnn: str = "plain"
-    """The egocentric maps' encoder. ``"plain"`` (default): two 3x3 stride-2 convolutions over all 9 channels
-    (CleanRL's Atari encoder made small). ``"scales"``: each scale's channels through one small CNN of their own
-    (4x4 patches, then a 3x3 convolution; the same weights for every scale, as one batch), the scales then merged
-    by a linear layer: the scale-grouped design of Jonnarth et al.'s rl-cpp, sized for a CPU: 1.3-1.6x the
-    trainer's env-steps/s on one torch thread, 1.7-2.6x on two, in two idle runs of
-    ``benchmarks/train_throughput.py`` (docs/design.md). Not the default until it is shown to learn as well on
-    the 10x run."""
+    cnn: str = "auto"
+    """The egocentric maps' encoder. ``"scales"`` (what ``"auto"``, the default, means for the maps): each
+    scale's channels through one small CNN of their own (4x4 patches, then a 3x3 convolution; the same weights
+    for every scale, as one batch), the scales then merged by a linear layer: the scale-grouped design of
+    Jonnarth et al.'s rl-cpp, sized for a CPU: 1.3-1.6x the trainer's env-steps/s on one torch thread, 1.7-2.6x
+    on two (docs/design.md), and it learns as well as ``"plain"`` on the 10x run (the rule "cnn",
+    docs/REPRODUCTION.md). ``"plain"``: two 3x3 stride-2 convolutions over all 9 channels (CleanRL's Atari
+    encoder made small; the default before 0.5). :attr:`encoder` is the network ``"auto"`` stands for; a saved
+    model records that, so a later default does not change it."""
     device: str = "cpu"
     """Where the network runs: ``"cpu"`` (default), ``"auto"`` (CUDA where present, else the CPU) or ``"cuda"``
     (an error without it). Rollout buffers, GAE and the sampling generator stay on the CPU. Bit-identical
@@ -106,7 +107,7 @@ class PPOVectorConfig:
         check_int("hidden", self.hidden, 1, 4096)
         check_choice("cnn", self.cnn, CNNS)
         check_choice("device", self.device, DEVICES)
-        if self.cnn != "plain" and self.obs_mode != "egocentric":
+        if self.cnn == "scales" and self.obs_mode != "egocentric":
             raise ValueError(f"cnn={self.cnn!r} encodes the egocentric maps: it needs obs_mode='egocentric'")
         if self.device == "cuda" and not torch.cuda.is_available():
             raise ValueError("device='cuda' but torch finds no CUDA device here; use device='auto' or 'cpu'")
@@ -127,6 +128,14 @@ class PPOVectorConfig:
                 "the trainer masks NEXT_STEP's reset steps and bootstraps a truncation from the episode's last "
                 "observation, which SAME_STEP replaces with the reset one"
             )
+
+    @property
+    def encoder(self) -> str:
+        """The maps' encoder ``cnn`` names: ``"auto"`` is ``"scales"`` on the maps (``"plain"``, unused, for the
+        features)."""
+        if self.cnn != "auto":
+            return self.cnn
+        return "scales" if self.obs_mode == "egocentric" else "plain"
 
     @property
     def batch_size(self) -> int:
@@ -151,7 +160,7 @@ def _layer(layer: nn.Module, std: float = float(np.sqrt(2)), bias: float = 0.0) 
 class ActorCritic(nn.Module):
     """An encoder of the observation, then an actor MLP (3 logits) and a critic MLP (one value)."""
 
-    def __init__(self, obs_space: gym.Space, hidden: int = 64, cnn: str = "plain") -> None:
+    def __init__(self, obs_space: gym.Space, hidden: int = 64, cnn: str = "scales") -> None:
         super().__init__()
         if isinstance(obs_space, gym.spaces.Dict):  # egocentric: maps (C, H, W) uint8 and the features
             c, h, w = obs_space["maps"].shape
@@ -305,7 +314,7 @@ class PPOVector:
         self.envs = gym.make_vec(env_id, num_envs=cfg.num_envs, **cfg.env())
         with torch.random.fork_rng(devices=[]):  # the initial weights, without touching the global RNG
             torch.manual_seed(seed)
-            self.net = ActorCritic(self.envs.single_observation_space, cfg.hidden, cfg.cnn)
+            self.net = ActorCritic(self.envs.single_observation_space, cfg.hidden, cfg.encoder)
         self.device = torch.device("cuda" if cfg.device == "cuda" or (cfg.device == "auto" and _cuda()) else "cpu")
         self.net.to(self.device)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.learning_rate, eps=1e-5)
@@ -469,7 +478,7 @@ class PPOVector:
         resumed run is therefore reproducible, but not bit-identical to one that was never interrupted.
         """
         try:
-            config = json.dumps(asdict(self.config))
+            config = json.dumps({**asdict(self.config), "cnn": self.config.encoder})  # the network, not "auto"
         except TypeError as err:
             raise ValueError(f"cannot save: the config's env_kwargs must be plain JSON values ({err})") from None
         buf = io.BytesIO()

@@ -44,7 +44,7 @@ def main() -> None:
     runs = [("features", n, "plain", 1, args.features_steps) for n in args.num_envs]
     n0 = args.num_envs[0]
     runs += [("egocentric", n0, cnn, t, args.egocentric_steps) for cnn in ("plain", "scales") for t in (1, 2)]
-    default_cnn = PPOVectorConfig(obs_mode="egocentric").cnn
+    default_cnn = PPOVectorConfig(obs_mode="egocentric").encoder
     bare_rates: dict[tuple[str, int], float] = {}
     for mode, n, cnn, threads, steps in runs:
         cfg = PPOVectorConfig(obs_mode=mode, num_envs=n, cnn=cnn, threads=threads)

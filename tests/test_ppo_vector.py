@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -171,16 +174,29 @@ def test_scale_encoder_convolves_each_scale_on_its_own_with_shared_weights(tmp_p
     assert ActorCritic(space, cnn="scales").encode(
         {"maps": torch.zeros(1, c, h, w, dtype=torch.uint8), "features": torch.zeros(1, 7)}
     ).shape == (1, 128 + 7)
-    with pytest.raises(ValueError, match="cnn must be one of 'scales', 'plain'"):
+    with pytest.raises(ValueError, match="cnn must be one of 'auto', 'scales', 'plain'"):
         PPOVectorConfig(cnn="resnet")
+    # "auto", the default: the scale-grouped CNN for the maps, nothing (recorded as "plain") for the features
+    ego = PPOVectorConfig(obs_mode="egocentric")
+    assert ego.cnn == "auto" and ego.encoder == "scales" and PPOVectorConfig().encoder == "plain"
+    assert dataclasses.replace(ego, obs_mode="features").encoder == "plain"  # "auto" follows the mode
+    assert dataclasses.replace(PPOVectorConfig(), obs_mode="egocentric").encoder == "scales"
     with pytest.raises(ValueError, match="cnn='scales' encodes the egocentric maps"):
         PPOVectorConfig(cnn="scales")
-    # the choice is saved with the model and restored
-    agent = PPOVector(PPOVectorConfig(obs_mode="egocentric", cnn="scales", num_envs=2, num_steps=8, env_kwargs=TINY))
+    # the network is saved with the model and restored: "auto" as the network it stood for
+    agent = PPOVector(dataclasses.replace(ego, num_envs=2, num_steps=8, env_kwargs=TINY))
     agent.learn(16)
     agent.save(tmp_path / "m.pt")
     loaded = PPOVector.load(tmp_path / "m.pt")
     assert loaded.config.cnn == "scales" and isinstance(loaded.net.cnn, ScaleEncoder)
+    # a model saved before the config had `cnn` (before 0.4) has the plain CNN, whatever today's default
+    plain = PPOVector(dataclasses.replace(ego, cnn="plain", num_envs=2, num_steps=8, env_kwargs=TINY))
+    plain.save(tmp_path / "p.pt")
+    data = torch.load(tmp_path / "p.pt", weights_only=True)
+    data["config"] = json.dumps({k: v for k, v in json.loads(data["config"]).items() if k != "cnn"})
+    torch.save(data, tmp_path / "old.pt")
+    old = PPOVector.load(tmp_path / "old.pt")
+    assert old.config.cnn == "plain" and isinstance(old.net.cnn, torch.nn.Sequential)
 
 
 def test_device_auto_takes_the_cpu_here_and_cuda_without_one_is_a_clear_error():

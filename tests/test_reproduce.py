@@ -103,6 +103,10 @@ def test_plan_checks_the_deep_budget_fields_and_old_quick_folders_keep_their_pla
     old = {**Plan().to_dict(), "gen_layouts": 20, "gen_max_steps": 20_000}
     (tmp_path / "plan.json").write_text(json.dumps(old))
     assert Plan.load(tmp_path / "plan.json") == Plan()
+    # Before gen_slow, a learner other than SB3's had gen_seeds on gen_suites: such a folder keeps that.
+    del old["gen_slow"]
+    (tmp_path / "plan.json").write_text(json.dumps(old))
+    assert Plan.load(tmp_path / "plan.json") == dataclasses.replace(Plan(), gen_slow=())
     with pytest.raises(ValueError, match="gen_suites: suite must be one of"):
         Plan(gen_suites=("heldout-v7",))
     with pytest.raises(ValueError, match="families: 'corridors' is not in suite levels-v1"):
@@ -174,13 +178,18 @@ def test_an_agent_entrys_learner_config_reaches_the_learner_and_its_keys():
     from baselines.experiments import registry
     from baselines.experiments.agents import make
 
-    scales = RunSpec("ppo_vector_egocentric_scales", 0, 200, {"theta": 1.0})
-    assert scales.canonical()["agent_config"] == {"cnn": "scales"}
-    assert "agent_config" not in RunSpec("ppo_vector_egocentric", 0, 200, {"theta": 1.0}).canonical()
-    agent = make("ppo_vector_egocentric_scales", 0)
-    agent.learn(TINY_ENV, budget=16 * 128)
-    assert agent.policy.config.cnn == "scales" and agent.policy.config.obs_mode == "egocentric"
-    assert type(agent.policy.net.cnn).__name__ == "ScaleEncoder"
+    plain = RunSpec("ppo_vector_egocentric_plain", 0, 200, {"theta": 1.0})
+    assert plain.canonical()["agent_config"] == {"cnn": "plain"}
+    default = RunSpec("ppo_vector_egocentric", 0, 200, {"theta": 1.0}).canonical()
+    assert "agent_config" not in default and default["agent_revision"] == 1  # the new default CNN: new keys
+    for name, cnn, encoder in (
+        ("ppo_vector_egocentric_plain", "plain", "Sequential"),
+        ("ppo_vector_egocentric", "scales", "ScaleEncoder"),
+    ):
+        agent = make(name, 0)
+        agent.learn(TINY_ENV, budget=16 * 128)
+        assert agent.policy.config.encoder == cnn and agent.policy.config.obs_mode == "egocentric"
+        assert type(agent.policy.net.cnn).__name__ == encoder
     with pytest.raises(ValueError, match="config applies to 'vector' agents, not kind 'lcrs'"):
         registry.AgentEntry("mine", "lcrs", "lcrs", "an LCRS with a config", config={"cnn": "scales"})
 
@@ -373,6 +382,14 @@ def test_killed_run_leaves_no_partial_file(tmp_path):
     specs = [RunSpec("random", t, 40, TINY_ENV) for t in range(len(finished) + 2)]
     res = execute(specs, folder)
     assert len(res) == len(specs) and not list(Path(folder).glob(".tmp-*"))
+
+
+def test_the_cnn_rule_pairs_egocentric_ppos_on_different_networks():
+    from baselines.experiments.report import cnn_pair
+
+    assert cnn_pair("ppo_vector_egocentric_plain", "ppo_vector_egocentric")  # plain against "auto" (scales)
+    assert not cnn_pair("ppo_vector_egocentric", "ppo_vector_egocentric")  # the same network
+    assert not cnn_pair("ppo_vector", "ppo_vector_egocentric")  # the features PPO has no CNN
 
 
 def test_deep_budget_section_scores_trials_and_applies_the_cnn_rule_once_all_are_in(tmp_path):

@@ -115,10 +115,10 @@ class Plan:
     deep_trials: int = 3
     deep_steps: int | None = None
     """SB3 budget per trial; None: the steps of the LCRS (theta = 100 %) run of the same trial."""
-    deep_long_agents: tuple[str, ...] = ("ppo_vector_egocentric", "ppo_vector_egocentric_scales")
+    deep_long_agents: tuple[str, ...] = ("ppo_vector_egocentric_plain", "ppo_vector_egocentric")
     """Deep learners that also train on ``deep_long_factors`` times the LCRS run's steps, ``deep_long_trials``
     trials: does a deep learner catch up with more experience than LCRS had? The report applies the verdict rule
-    "cnn" to each later egocentric agent with a ``cnn`` of its own against the first, on the default CNN."""
+    "cnn" to each later egocentric agent on another CNN against the first egocentric one."""
     deep_long_factors: tuple[float, ...] = (1.0, 10.0)
     deep_long_trials: int = 3
     env_kwargs: dict[str, Any] = field(default_factory=lambda: {"max_episode_steps": 30_000})
@@ -245,8 +245,10 @@ class Plan:
             if not ok or isinstance(v, bool):
                 raise ValueError(f"{path} is not a valid reproduction plan ({k}={v!r}): {remedy}")
         # Fields added since the folder was started take the defaults of the plan it was started with, or the
-        # value that its runs had: before gen_sb3_seeds, SB3's learners had gen_seeds.
+        # value that its runs had: before gen_sb3_seeds, SB3's learners had gen_seeds; before gen_slow, every
+        # learner but SB3's had gen_seeds on gen_suites.
         base = {"quick": QUICK}.get(data.get("name"), defaults).to_dict()
+        data.setdefault("gen_slow", [])
         try:
             return cls.from_dict({**base, **data})
         except ValueError as err:  # e.g. an agent this version no longer has

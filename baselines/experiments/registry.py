@@ -138,18 +138,21 @@ REGISTRY: dict[str, AgentEntry] = {
             env={"action_mode": "continuous", "obs_mode": "features"},
         ),
         AgentEntry("ppo_vector", "vector", "features", "CleanRL-style PPO on the vector env, obs_mode='features'"),
+        # ppo_vector_egocentric revision 1: the scale-grouped CNN by default (PPOVectorConfig.cnn), chosen by
+        # the rule "cnn" on the 10x runs; the network before it is ppo_vector_egocentric_plain.
         AgentEntry(
             "ppo_vector_egocentric",
             "vector",
             "egocentric",
-            "CleanRL-style PPO on the vector env, obs_mode='egocentric'",
+            "CleanRL-style PPO on the vector env, obs_mode='egocentric' (the scale-grouped CNN, cnn='scales')",
+            revision=1,
         ),
         AgentEntry(
-            "ppo_vector_egocentric_scales",
+            "ppo_vector_egocentric_plain",
             "vector",
             "egocentric",
-            "CleanRL-style PPO on the vector env, obs_mode='egocentric', the scale-grouped CNN (cnn='scales')",
-            config={"cnn": "scales"},
+            "CleanRL-style PPO on the vector env, obs_mode='egocentric', the plain CNN (cnn='plain', before 0.5)",
+            config={"cnn": "plain"},
         ),
     )
 }

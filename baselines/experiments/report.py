@@ -492,11 +492,14 @@ def experiment3(ctx: Context) -> list[str]:
 
 
 def cnn_pair(base: str, other: str) -> bool:
-    """Whether the rule 'cnn' compares ``other`` with ``base``: both egocentric PPOVector agents, ``base`` on the
-    default CNN and ``other`` on another (``AgentEntry.config``)."""
+    """Whether the rule 'cnn' compares ``other`` with ``base``: both egocentric PPOVector agents, on different
+    CNNs (``AgentEntry.config``'s ``cnn``, else ``PPOVectorConfig``'s default)."""
+    from baselines.ppo_vector import PPOVectorConfig
+
     a, b = REGISTRY[base], REGISTRY[other]
     ego = all(e.kind == "vector" and e.target == "egocentric" for e in (a, b))
-    return ego and "cnn" not in a.config and b.config.get("cnn", "plain") != "plain"
+    cnn = [PPOVectorConfig(obs_mode="egocentric", cnn=e.config.get("cnn", "auto")).encoder for e in (a, b)]
+    return ego and cnn[0] != cnn[1]
 
 
 def deep_budget(ctx: Context) -> list[str]:
@@ -566,8 +569,8 @@ def deep_budget(ctx: Context) -> list[str]:
                 f"100 training episodes against LCRS's {ref:.0f} over its last 100 (ratio {last / ref:.2f}, "
                 f"{len(recs)} trial{'s' if len(recs) != 1 else ''})."
             )
-    # The CNN rule: an egocentric PPOVector with a cnn of its own against the first deep_long agent (the default
-    # cnn), at the top factor, once both have a score on every trial.
+    # The CNN rule: each later egocentric PPOVector on another CNN against the first deep_long agent (the CNN
+    # before it), at the top factor, once both have a score on every trial.
     base_name = plan.deep_long_agents[0]
     base = scores(found.get(f"budget {base_name} {top}", []))
     for other in plan.deep_long_agents[1:]:
@@ -862,9 +865,11 @@ def experiment6(ctx: Context) -> list[str]:
     scores = {suite: family_scores(by_agent) for suite, by_agent in results.items()}
     limit = f" (here only the first {plan.gen_limit} of each family)" if plan.gen_limit else ""
     slow = [a for a in plan.gen_learners if plan.gen_slow_of(a)]
+    rates = {"sb3": "SB3's PPO trains at about 900 steps/s", "vector": "the egocentric PPO at 2-4k"}
+    why = [w for kind, w in rates.items() if any(REGISTRY[a].kind == kind for a in slow)]
     sb3_words = (
-        f" ({', '.join(slow)}: {plan.gen_sb3_seeds} seeds on {', '.join(plan.gen_sb3_suites)} only, since SB3's "
-        "PPO trains at about 900 steps/s and the egocentric PPO at 2-4k)"
+        f" ({', '.join(slow)}: {plan.gen_sb3_seeds} seeds on {', '.join(plan.gen_sb3_suites)} only, since "
+        f"{' and '.join(why)})"
         if slow
         else ""
     )

@@ -57,8 +57,8 @@ RULES: dict[str, str] = {
         "N, and stays open if it is open at N = all."
     ),
     "cnn": (
-        "which egocentric CNN is PPOVector's default (the package's question, issue 31): the candidate replaces "
-        "the default if it learns at least as well on the 10 x run. A trial's score is its mean steps over its "
+        "which egocentric CNN is PPOVector's default (the package's question, issue 31): a candidate replaces "
+        "the CNN before it if it learns at least as well on the 10 x run. A trial's score is its mean steps over its "
         "last 100 training episodes; the ratio IQM(candidate) / IQM(default) over trials, 95 % CI (each side "
         "resampled). At least as well: the ratio at most 1.05 and its CI reaching 1 or lying below it."
     ),
