@@ -867,7 +867,7 @@ def experiment6(ctx: Context) -> list[str]:
     slow = [a for a in plan.gen_learners if plan.gen_slow_of(a)]
     rates = {"sb3": "SB3's PPO trains at about 900 steps/s", "vector": "the egocentric PPO at 2-4k"}
     why = [w for kind, w in rates.items() if any(REGISTRY[a].kind == kind for a in slow)]
-    sb3_words = (
+    slow_words = (
         f" ({', '.join(slow)}: {plan.gen_sb3_seeds} seeds on {', '.join(plan.gen_sb3_suites)} only, since "
         f"{' and '.join(why)})"
         if slow
@@ -881,7 +881,7 @@ def experiment6(ctx: Context) -> list[str]:
         "`indist-v1` on each family's own train split (the in-family block), for "
         f"{_budget_words(plan, 'heldout-v1')} env steps; then one episode on each test layout of every "
         f"family{limit}, cut at 20 000 steps (a cut episode counts with those steps). Learners: "
-        f"{', '.join(plan.gen_learners)}, {plan.gen_seeds} seed(s){sb3_words}; fixed policies and planners: "
+        f"{', '.join(plan.gen_learners)}, {plan.gen_seeds} seed(s){slow_words}; fixed policies and planners: "
         f"{', '.join(plan.gen_fixed)} ({plan.gen_seeds} seed(s), a planner one), whose in-family episodes are "
         "their cross-family ones (they do not train). Scores are per layout: T80 / that layout's zero-overlap "
         "lower bound, and T80 / BA*'s T80 on the same layout, so that a family's difficulty is not read as a gap. "
