@@ -182,22 +182,27 @@ class ActorCritic(nn.Module):
         self.actor = mlp(3, 0.01)
         self.critic = mlp(1, 1.0)
 
-    def encode(self, obs: Any) -> torch.Tensor:
+    def encode(self, obs: Any, scaled: bool = False) -> torch.Tensor:
+        """The heads' input. ``scaled``: the maps are already float32 in [0, 1] (``maps / 255``), not uint8."""
         if self.cnn is None:
             return obs
-        return torch.cat([self.cnn(_scaled(obs["maps"])), obs["features"]], dim=1)
+        maps = obs["maps"] if scaled else _scaled(obs["maps"])
+        return torch.cat([self.cnn(maps), obs["features"]], dim=1)
 
-    def value(self, obs: Any) -> torch.Tensor:
-        return self.critic(self.encode(obs)).squeeze(-1)
+    def value(self, obs: Any, scaled: bool = False) -> torch.Tensor:
+        return self.critic(self.encode(obs, scaled)).squeeze(-1)
 
-    def logits_value(self, obs: Any) -> tuple[torch.Tensor, torch.Tensor]:
-        z = self.encode(obs)
+    def logits_value(self, obs: Any, scaled: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        z = self.encode(obs, scaled)
         return self.actor(z), self.critic(z).squeeze(-1)
 
 
-def _scaled(maps: torch.Tensor) -> torch.Tensor:
-    """The uint8 maps divided by 255, in [0, 1] (in place on the float copy: the same values as ``maps / 255``)."""
-    return maps.to(torch.float32).div_(255.0)
+def _scaled(maps: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+    """The uint8 maps divided by 255, in [0, 1] (in place on the float copy: the same values as ``maps / 255``),
+    into the first rows of ``out`` when given."""
+    if out is None:
+        return maps.to(torch.float32).div_(255.0)
+    return out[: len(maps)].copy_(maps).div_(255.0)
 
 
 def _plain_encoder(c: int, h: int, w: int) -> nn.Sequential:
@@ -319,6 +324,7 @@ class PPOVector:
         self.net.to(self.device)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.learning_rate, eps=1e-5)
         self.gen = torch.Generator().manual_seed(seed)
+        self._act_scratch = _Scratch(self.envs.single_observation_space, 1, 0, self.device)
         self.num_timesteps = 0
         self.timing = Timing()
         self._obs: Any = None
@@ -352,6 +358,8 @@ class PPOVector:
             self._ep_steps = np.zeros(n, dtype=np.int64)
             self._ep_ret = np.zeros(n)
         obs_buf = _buffers(envs.single_observation_space, t_len, n)
+        flat_obs = _flat(obs_buf)
+        scratch = _Scratch(envs.single_observation_space, n, -(-cfg.batch_size // cfg.num_minibatches), self.device)
         actions = np.zeros((t_len, n), dtype=np.int64)
         logprobs = torch.zeros(t_len, n)
         rewards = np.zeros((t_len, n), dtype=np.float32)
@@ -371,7 +379,7 @@ class PPOVector:
                 t0 = time.perf_counter()
                 _store(obs_buf, t, self._obs)
                 with torch.no_grad():
-                    logits, v = net.logits_value(_tensor(self._obs, self.device))
+                    logits, v = net.logits_value(scratch.net_input(self._obs, self.device), scaled=True)
                     logits, v = logits.cpu(), v.cpu()
                     a = _sample(logits, self.gen)
                     logprobs[t] = torch.log_softmax(logits, -1).gather(1, a[:, None]).squeeze(1)
@@ -397,13 +405,13 @@ class PPOVector:
                 self._autoreset = done
             t0 = time.perf_counter()
             with torch.no_grad():
-                values[t_len] = net.value(_tensor(self._obs, self.device)).cpu()
+                values[t_len] = net.value(scratch.net_input(self._obs, self.device), scaled=True).cpu()
             adv = gae(torch.from_numpy(rewards), values, torch.from_numpy(dones), torch.from_numpy(terms), cfg)
             returns = adv + values[:t_len]
             # ---- the clipped-surrogate updates, over the valid transitions only
             self.last_valid = valid.copy()
             keep = torch.from_numpy(valid.reshape(-1))
-            b_obs = _flat(obs_buf, keep)
+            rows = torch.nonzero(keep).squeeze(1)  # the kept rows of flat_obs, read per minibatch (no compacted copy)
             b_act = torch.from_numpy(actions.reshape(-1))[keep]
             b_logp, b_adv = logprobs.reshape(-1)[keep], adv.reshape(-1)[keep]
             b_ret, b_val = returns.reshape(-1)[keep], values[:t_len].reshape(-1)[keep]
@@ -412,7 +420,8 @@ class PPOVector:
                 order = torch.randperm(size, generator=self.gen)
                 for idx in torch.tensor_split(order, cfg.num_minibatches):  # num_minibatches of equal size (+-1)
                     mb = (b_act[idx], b_logp[idx], b_adv[idx], b_ret[idx], b_val[idx])
-                    self._update(_index(b_obs, idx, self.device), *(x.to(self.device) for x in mb))
+                    obs_mb = scratch.minibatch(flat_obs, rows[idx], self.device)
+                    self._update(obs_mb, *(x.to(self.device) for x in mb))
             timing.update += time.perf_counter() - t0
             self.num_timesteps += cfg.batch_size
             if self.progress and (update + 1) % max(1, updates // 20) == 0:
@@ -429,7 +438,7 @@ class PPOVector:
     def _update(self, obs: Any, act, old_logp, adv, ret, old_val) -> None:
         """One minibatch step of PPO's loss: clipped surrogate + vf_coef x value loss - ent_coef x entropy."""
         cfg = self.config
-        logits, v = self.net.logits_value(obs)
+        logits, v = self.net.logits_value(obs, scaled=True)
         logp_all = torch.log_softmax(logits, -1)
         logp = logp_all.gather(1, act[:, None]).squeeze(1)
         entropy = -(logp_all.exp() * logp_all).sum(-1).mean()
@@ -460,8 +469,11 @@ class PPOVector:
     def act_batch(self, obs: Any) -> np.ndarray:
         """One action per env of a vector env's observation batch."""
         with torch.no_grad(), _threads(self.config.threads):
-            logits = self.net.actor(self.net.encode(_tensor(obs, self.device))).cpu()
-        return (logits.argmax(-1) if self.deterministic else _sample(logits, self.gen)).numpy()
+            x = self._act_scratch.net_input(obs, self.device)
+            logits = self.net.actor(self.net.encode(x, scaled=True)).cpu()
+            # Sampled on the same threads: after the count is restored, torch's first parallel op pays for the
+            # pool's change (63 % of an evaluation's time, profiled). The draws do not depend on the count.
+            return (logits.argmax(-1) if self.deterministic else _sample(logits, self.gen)).numpy()
 
     def observe(self, reward: float, next_obs: Any, terminated: bool, truncated: bool) -> None:
         pass
@@ -568,15 +580,43 @@ def _store(buf: Any, t: int, obs: Any) -> None:
         buf[t] = obs
 
 
-def _flat(buf: Any, keep: torch.Tensor) -> Any:
-    """The rollout buffer as (T*N, ...) tensors of the kept rows."""
+def _flat(buf: Any) -> Any:
+    """The rollout buffer as (T*N, ...) tensors (views: no copy)."""
     if isinstance(buf, dict):
-        return {k: torch.from_numpy(v.reshape(-1, *v.shape[2:]))[keep] for k, v in buf.items()}
-    return torch.from_numpy(buf.reshape(-1, *buf.shape[2:]))[keep]
+        return {k: torch.from_numpy(v.reshape(-1, *v.shape[2:])) for k, v in buf.items()}
+    return torch.from_numpy(buf.reshape(-1, *buf.shape[2:]))
 
 
-def _index(obs: Any, idx: torch.Tensor, device: torch.device) -> Any:
-    """A minibatch's rows on ``device`` (``index_select``: uint8 maps stay uint8 until the encoder scales them)."""
-    if isinstance(obs, dict):
-        return {k: torch.index_select(v, 0, idx).to(device) for k, v in obs.items()}
-    return torch.index_select(obs, 0, idx).to(device)
+class _Scratch:
+    """Buffers the network's input is built in, reused across rollout steps and minibatches.
+
+    The egocentric maps are scaled to float32 here instead of into a fresh tensor per call: a new 24 MB tensor per
+    minibatch paid its page faults, 18 % of an egocentric update (profiled, docs/design.md). The values are the
+    same, so training is bit-identical with the fresh tensors."""
+
+    def __init__(self, space: gym.Space, n: int, rows: int, device: torch.device) -> None:
+        self.maps = isinstance(space, gym.spaces.Dict)
+        if self.maps:
+            shape = space["maps"].shape
+            self.step = torch.empty((n, *shape), dtype=torch.float32, device=device)
+            self.mb = torch.empty((rows, *shape), dtype=torch.float32, device=device)
+            self.mb_u8 = torch.empty((rows, *shape), dtype=torch.uint8)
+
+    def net_input(self, obs: Any, device: torch.device) -> Any:
+        """One step's observation batch as the network's input (maps scaled into the step buffer, which grows to
+        the largest batch seen)."""
+        x = _tensor(obs, device)
+        if self.maps:
+            maps = x["maps"]
+            if len(maps) > len(self.step):
+                self.step = torch.empty(maps.shape, dtype=torch.float32, device=device)
+            x["maps"] = _scaled(maps, self.step)
+        return x
+
+    def minibatch(self, flat: Any, rows: torch.Tensor, device: torch.device) -> Any:
+        """Rows ``rows`` of the flat rollout buffer as the network's input (maps scaled into the minibatch buffer)."""
+        if not self.maps:
+            return torch.index_select(flat, 0, rows).to(device)
+        maps = torch.index_select(flat["maps"], 0, rows, out=self.mb_u8[: len(rows)])
+        features = torch.index_select(flat["features"], 0, rows).to(device)
+        return {"maps": _scaled(maps.to(device), self.mb), "features": features}

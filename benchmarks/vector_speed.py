@@ -6,9 +6,10 @@
 With Stable-Baselines3 installed it also prints, at N = 16, ``baselines.sb3.SB3VecEnv`` (the native env as an
 SB3 VecEnv) against SB3's ``make_vec_env`` (a DummyVecEnv of single envs).
 
-Uniform-random actions, autoresetting as the vector envs do; each figure is the best of ``--rounds`` runs,
-native and sync taking turns so both see the same machine state. The default field draws a new layout at
-every episode (as SweepField-v0 does); ``--layout-seed`` pins one.
+Uniform-random actions, autoresetting as the vector envs do; each figure is the best of ``--rounds`` runs
+(``--target-rounds``, 5 by default, for the targets' table), the cases taking turns so all see the same
+machine state. The default field draws a new layout at every episode (as SweepField-v0 does);
+``--layout-seed`` pins one.
 """
 
 from __future__ import annotations
@@ -45,6 +46,12 @@ def main() -> None:
     p.add_argument("--env-id", default="SweepField-v0")
     p.add_argument("--layout-seed", type=int, default=None)
     p.add_argument("--rounds", type=int, default=2)
+    p.add_argument(
+        "--target-rounds",
+        type=int,
+        default=5,
+        help="rounds of the targets' table (best of them; the parity ratios also as the median of paired rounds)",
+    )
     args = p.parse_args()
     kw = {} if args.layout_seed is None else {"layout_seed": args.layout_seed}
     print(
@@ -61,7 +68,7 @@ def main() -> None:
             for i, envs in enumerate((native, sync)):
                 best[i] = max(best[i], rate(envs, max(args.steps, n), seed=r))
         print(f"{n:5d} {best[0]:12.0f} {best[1]:12.0f} {best[0] / best[1]:14.1f}", flush=True)
-    targets(args.steps, args.rounds)
+    targets(args.steps, args.target_rounds)
     try:
         from stable_baselines3.common.env_util import make_vec_env
 
@@ -94,13 +101,18 @@ def targets(steps: int, rounds: int) -> None:
         k: gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
         for k, (env_id, kw) in cases.items()
     }
-    best = dict.fromkeys(cases, 0.0)
-    single = 0.0  # the single CartPole-v1 in the same rounds: a ratio's two sides from the same machine state
-    for r in range(rounds):
+    seen: dict[str, list[float]] = {k: [] for k in (*cases, "single")}
+    for r in range(rounds):  # the single CartPole-v1 in the same rounds: a ratio's sides from one machine state
         for k, e in envs.items():
-            best[k] = max(best[k], rate(e, max(steps, n), seed=r))
-        single = max(single, cartpole_rate())
+            seen[k].append(rate(e, max(steps, n), seed=r))
+        seen["single"].append(cartpole_rate())
+    best = {k: max(seen[k]) for k in cases}
+    single = max(seen["single"])
     cart, plain = best["CartPoleVectorEnv (Gymnasium's NumPy batching)"], best["SweepField-v0"]
+
+    def paired(a: str, b: str) -> str:  # the median over rounds of a's rate / b's in the same round
+        return f"median of the {rounds} rounds' own ratios {np.median(np.divide(seen[a], seen[b])):.2f}"
+
     backend = "numba kernels" if kernels.AVAILABLE else "NumPy (numba not installed)"
     threads = kernels.threads()
     print(f"targets at N = {n}, env-steps/s (best of {rounds}), default backend: {backend}, {threads} threads:")
@@ -108,9 +120,17 @@ def targets(steps: int, rounds: int) -> None:
         print(f"  {k:48s} {v:10.0f}")
     ego = best["SweepField-Egocentric-v0"]
     print(f"  single CartPole-v1 (random actions)              {single:10.0f}  (best of the same rounds)")
-    print(f"  SweepField-v0 / CartPoleVectorEnv:       {plain / cart:5.2f}   (target >= 1.0)")
-    print(f"  Noisy / SweepField-v0:                   {best['SweepField-Noisy-v0'] / plain:5.2f}   (target >= 0.7)")
-    print(f"  Egocentric / single CartPole-v1:         {ego / single:5.2f}   (target >= 0.35)")
+    cp = "CartPoleVectorEnv (Gymnasium's NumPy batching)"
+    print(
+        f"  SweepField-v0 / CartPoleVectorEnv:       {plain / cart:5.2f}   (target >= 1.0; "
+        f"{paired('SweepField-v0', cp)})"
+    )
+    noisy = best["SweepField-Noisy-v0"] / plain
+    print(f"  Noisy / SweepField-v0:                   {noisy:5.2f}   (target >= 0.7)")
+    print(
+        f"  Egocentric / single CartPole-v1:         {ego / single:5.2f}   (target >= 0.35; "
+        f"{paired('SweepField-Egocentric-v0', 'single')})"
+    )
     print(f"  memory per env, drawing new layouts:     {memory_per_env() / 2**20:5.2f} MB (target <= 2)")
     if kernels.AVAILABLE:
         numpy_plain = best["SweepField-v0, backend='numpy'"]

@@ -48,6 +48,14 @@ from sweep_env.layout import Layout, episode_seed, goal_cells, layout_family, pi
 ALL = slice(None)  # every env, as an index
 
 
+_INFO_KEYS = (
+    *("coverage", "coverage_gain", "gain_cells", "gain_max", "front_swept", "position", "heading", "distances"),
+    *("collided", "lower_bound_steps", "layout_seed", "layout_family"),
+)
+"""The info keys of every step (in this order; ``angle`` last with continuous actions)."""
+_INFO_PAIRS = tuple(k for key in _INFO_KEYS for k in (key, f"_{key}"))  # each key, then its mask's key
+
+
 class Grid(NamedTuple):
     """The padded field's geometry, the same for every layout of a configuration (what noisy_end reads)."""
 
@@ -800,27 +808,16 @@ class SweepFieldVectorEnv(VectorEnv):
         n = len(r.code)
         if coverage is None:
             coverage = (self.swept[idx] / self.area[idx], gain / self.area[idx])
-        values = {
-            "coverage": coverage[0],
-            "coverage_gain": coverage[1],
-            "gain_cells": gain,
-            "gain_max": gain_max,
-            "front_swept": r.front_swept,
-            "position": self.pos[idx].copy(),
-            "heading": heading.copy(),
-            "distances": r.distances,
-            "collided": np.zeros(n, dtype=bool) if collided is None else collided,
-            "lower_bound_steps": self.lower[idx].copy(),
-            "layout_seed": self.layout_seed[idx].copy(),
-            "layout_family": self.family[idx],
-        }
-        if cfg.continuous:
-            values["angle"] = self.angle[idx].copy()
+        values = (
+            *(coverage[0], coverage[1], gain, gain_max, r.front_swept, self.pos[idx].copy(), heading.copy()),
+            *(r.distances, np.zeros(n, dtype=bool) if collided is None else collided, self.lower[idx].copy()),
+            *(self.layout_seed[idx].copy(), self.family[idx]),
+        )
         # Gymnasium's vector infos: every key with its "_key" mask of the envs that have it (all of them here).
-        every = self._all[:n]
-        info: dict[str, Any] = {}
-        for key, value in values.items():
-            info[key], info[f"_{key}"] = value, every
+        info: dict[str, Any] = dict.fromkeys(_INFO_PAIRS, self._all[:n])  # the masks, in their keys' places
+        info.update(zip(_INFO_KEYS, values, strict=True))
+        if cfg.continuous:
+            info["angle"], info["_angle"] = self.angle[idx].copy(), self._all[:n]
         if cfg.obs_mode == "discrete":
             return r.code, info
         angle = self.angle[idx] if cfg.continuous else None

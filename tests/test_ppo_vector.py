@@ -5,13 +5,14 @@ from __future__ import annotations
 import dataclasses
 import json
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
 
 from baselines.experiments.protocol import run_trial
 from baselines.policies import RandomPolicy
-from baselines.ppo_vector import PPOVector, PPOVectorConfig, gae
+from baselines.ppo_vector import PPOVector, PPOVectorConfig, _Scratch, gae
 from sweep_env.runner import run_episode
 
 TINY = {"field_size": 120, "n_obstacles": 2, "obstacle_size": (15, 25)}
@@ -50,6 +51,23 @@ def test_same_seed_same_training_bit_for_bit():
         agent.learn(4 * 32 * 2)
     wa, wb, wc = (torch.cat([p.flatten() for p in x.net.parameters()]) for x in (a, b, c))
     assert torch.equal(wa, wb) and not torch.equal(wa, wc)
+
+
+def test_minibatch_buffers_hold_the_same_scaled_maps_as_fresh_tensors():
+    # The update scales each minibatch's maps into one reused buffer (no page faults per minibatch): its rows
+    # must be exactly maps / 255 of the rows asked for, whatever the previous minibatch left there.
+    space = gym.make("SweepField-Egocentric-v0").observation_space
+    scratch = _Scratch(space, 4, 10, torch.device("cpu"))
+    gen = torch.Generator().manual_seed(0)
+    flat = {
+        "maps": torch.randint(0, 256, (30, *space["maps"].shape), dtype=torch.uint8, generator=gen),
+        "features": torch.rand(30, space["features"].shape[0], generator=gen),
+    }
+    for rows in (torch.arange(10), torch.tensor([29, 3, 3, 17])):
+        got = scratch.minibatch(flat, rows, torch.device("cpu"))
+        assert got["maps"].data_ptr() == scratch.mb.data_ptr() and len(got["maps"]) == len(rows)
+        assert torch.equal(got["maps"], flat["maps"][rows].to(torch.float32) / 255.0)
+        assert torch.equal(got["features"], flat["features"][rows])
 
 
 def test_learns_half_of_randoms_steps_on_the_small_field():

@@ -384,15 +384,17 @@ def test_killed_run_leaves_no_partial_file(tmp_path):
     assert len(res) == len(specs) and not list(Path(folder).glob(".tmp-*"))
 
 
-def test_the_cnn_rule_pairs_egocentric_ppos_on_different_networks():
-    from baselines.experiments.report import cnn_pair
+def test_the_default_rules_pair_egocentric_ppos_on_different_networks_or_epochs():
+    from baselines.experiments.report import candidate_rule
 
-    assert cnn_pair("ppo_vector_egocentric_plain", "ppo_vector_egocentric")  # plain against "auto" (scales)
-    assert not cnn_pair("ppo_vector_egocentric", "ppo_vector_egocentric")  # the same network
-    assert not cnn_pair("ppo_vector", "ppo_vector_egocentric")  # the features PPO has no CNN
+    assert candidate_rule("ppo_vector_egocentric_plain", "ppo_vector_egocentric") == "cnn"  # plain against scales
+    assert candidate_rule("ppo_vector_egocentric", "ppo_vector_egocentric_2ep") == "epochs"  # 4 against 2 epochs
+    assert candidate_rule("ppo_vector_egocentric_plain", "ppo_vector_egocentric_2ep") == "cnn"
+    assert candidate_rule("ppo_vector_egocentric", "ppo_vector_egocentric") is None  # the same learner
+    assert candidate_rule("ppo_vector", "ppo_vector_egocentric") is None  # the features PPO has no CNN
 
 
-def test_deep_budget_section_scores_trials_and_applies_the_cnn_rule_once_all_are_in(tmp_path):
+def test_deep_budget_section_scores_trials_and_applies_the_default_rules_once_all_are_in(tmp_path):
     from baselines.experiments.plan import FULL, deep_spec
     from baselines.experiments.report import Context, deep_budget
 
@@ -400,7 +402,7 @@ def test_deep_budget_section_scores_trials_and_applies_the_cnn_rule_once_all_are
         eps = [{"steps": s, "ret": 0.0, "terminated": True, "coverage": 0.8} for s in steps]
         return TrialRecord("x", 0, 0, 0, eps, budget_steps=sum(steps), seconds=1.0)
 
-    plain, scales = FULL.deep_long_agents
+    plain, scales, two = FULL.deep_long_agents
     found = {deep_spec(FULL, plain, t, 10.0).key: rec([1000 + 10 * t] * 120) for t in range(3)}
     found |= {deep_spec(FULL, scales, t, 10.0).key: rec([900 + 10 * t] * 120) for t in range(2)}
     found[deep_spec(FULL, scales, 0, 1.0).key] = rec([])  # a trial that finished no episode has no score
@@ -417,3 +419,9 @@ def test_deep_budget_section_scores_trials_and_applies_the_cnn_rule_once_all_are
     md, ctx = report(found)
     assert f"**{scales} learns at least as well as {plain}**: 0.901 [0.889, 0.914]" in md
     assert any(f.startswith("**Egocentric CNN**") for f in ctx.findings)
+    # the 2-epoch candidate is judged against the scale-grouped default (same CNN), not the plain one
+    assert f"The rule 'epochs' ({two} against {scales}) waits for its trials: 0 and 3 of 3 trials scored" in md
+    found |= {deep_spec(FULL, two, t, 10.0).key: rec([1000 + 10 * t] * 120) for t in range(3)}
+    md, ctx = report(found)
+    assert f"**{two} does not learn as well as {scales}**: 1.110 [1.095, 1.125]" in md
+    assert any(f.startswith("**Egocentric PPO's update epochs**") for f in ctx.findings)

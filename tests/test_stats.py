@@ -114,15 +114,17 @@ def test_paper_ratio_rule():
 
 def test_cnn_rule_takes_the_candidate_only_when_it_learns_at_least_as_well():
     plain = [1000.0, 1020.0, 1100.0]
-    v = verdicts.cnn_default("scales", "plain", [900.0, 950.0, 1000.0], plain)
+    v = verdicts.learns_as_well("cnn", "scales", "plain", [900.0, 950.0, 1000.0], plain)
     assert v.outcome == "scales learns at least as well as plain" and v.evidence.startswith("0.913 [")
     # 4 % more steps, CI reaching 1: within the tolerance
-    assert "at least as well" in verdicts.cnn_default("scales", "plain", [1040.0, 1060.0, 1144.0], plain).outcome
+    assert (
+        "at least as well" in verdicts.learns_as_well("cnn", "scales", "plain", [1040.0, 1060.0, 1144.0], plain).outcome
+    )
     # 30 % more steps: not
-    worse = verdicts.cnn_default("scales", "plain", [1300.0, 1350.0, 1400.0], plain)
+    worse = verdicts.learns_as_well("cnn", "scales", "plain", [1300.0, 1350.0, 1400.0], plain)
     assert worse.outcome == "scales does not learn as well as plain" and worse.evidence.startswith("1.298 [")
     # within the tolerance but significantly worse: a CI above 1
-    assert "does not" in verdicts.cnn_default("scales", "plain", [1082.0] * 3, [1040.0] * 3).outcome
+    assert "does not" in verdicts.learns_as_well("cnn", "scales", "plain", [1082.0] * 3, [1040.0] * 3).outcome
     # a ratio of 1.065 is over the tolerance though its wide CI reaches 1
-    wide = verdicts.cnn_default("scales", "plain", [700.0, 1122.0, 1500.0], [800.0, 1020.0, 1300.0])
+    wide = verdicts.learns_as_well("cnn", "scales", "plain", [700.0, 1122.0, 1500.0], [800.0, 1020.0, 1300.0])
     assert wide.evidence.startswith("1.065 [0.6") and "does not" in wide.outcome

@@ -154,6 +154,14 @@ REGISTRY: dict[str, AgentEntry] = {
             "CleanRL-style PPO on the vector env, obs_mode='egocentric', the plain CNN (cnn='plain', before 0.5)",
             config={"cnn": "plain"},
         ),
+        AgentEntry(
+            "ppo_vector_egocentric_2ep",
+            "vector",
+            "egocentric",
+            "CleanRL-style PPO on the vector env, obs_mode='egocentric', 2 update epochs (update_epochs=2): the "
+            "candidate default for the trainer's speed (issue 31, the rule 'epochs')",
+            config={"update_epochs": 2},
+        ),
     )
 }
 

@@ -491,15 +491,19 @@ def experiment3(ctx: Context) -> list[str]:
     return md
 
 
-def cnn_pair(base: str, other: str) -> bool:
-    """Whether the rule 'cnn' compares ``other`` with ``base``: both egocentric PPOVector agents, on different
-    CNNs (``AgentEntry.config``'s ``cnn``, else ``PPOVectorConfig``'s default)."""
+def candidate_rule(base: str, other: str) -> str | None:
+    """The verdict rule that judges ``other`` as a candidate default against ``base`` (both egocentric PPOVector
+    agents): "cnn" if their CNNs differ (``AgentEntry.config``'s ``cnn``, else ``PPOVectorConfig``'s default),
+    "epochs" if the CNN is the same and the update epochs differ; None otherwise."""
     from baselines.ppo_vector import PPOVectorConfig
 
     a, b = REGISTRY[base], REGISTRY[other]
-    ego = all(e.kind == "vector" and e.target == "egocentric" for e in (a, b))
-    cnn = [PPOVectorConfig(obs_mode="egocentric", cnn=e.config.get("cnn", "auto")).encoder for e in (a, b)]
-    return ego and cnn[0] != cnn[1]
+    if not all(e.kind == "vector" and e.target == "egocentric" for e in (a, b)):
+        return None
+    cfg = [PPOVectorConfig(obs_mode="egocentric", **e.config) for e in (a, b)]
+    if cfg[0].encoder != cfg[1].encoder:
+        return "cnn"
+    return "epochs" if cfg[0].update_epochs != cfg[1].update_epochs else None
 
 
 def deep_budget(ctx: Context) -> list[str]:
@@ -569,20 +573,22 @@ def deep_budget(ctx: Context) -> list[str]:
                 f"100 training episodes against LCRS's {ref:.0f} over its last 100 (ratio {last / ref:.2f}, "
                 f"{len(recs)} trial{'s' if len(recs) != 1 else ''})."
             )
-    # The CNN rule: each later egocentric PPOVector on another CNN against the first deep_long agent (the CNN
-    # before it), at the top factor, once both have a score on every trial.
-    base_name = plan.deep_long_agents[0]
-    base = scores(found.get(f"budget {base_name} {top}", []))
-    for other in plan.deep_long_agents[1:]:
-        if not cnn_pair(base_name, other):
+    # The rules "cnn" and "epochs": each later egocentric PPOVector against the nearest earlier deep_long agent it
+    # is a candidate against (the default before it), at the top factor, once both have a score on every trial.
+    agents = plan.deep_long_agents
+    for i, other in enumerate(agents):
+        pair = next(((b, r) for b in reversed(agents[:i]) if (r := candidate_rule(b, other))), None)
+        if pair is None:
             continue
+        base_name, rule = pair
+        base = scores(found.get(f"budget {base_name} {top}", []))
         mine = scores(found.get(f"budget {other} {top}", []))
         if len(mine) < n or len(base) < n:
             wait = f"{len(mine)} and {len(base)} of {n} trials scored"
-            md += [f"The rule 'cnn' ({other} against {base_name}) waits for its trials: {wait}.", ""]
+            md += [f"The rule '{rule}' ({other} against {base_name}) waits for its trials: {wait}.", ""]
             continue
-        v = verdicts.cnn_default(other, base_name, mine, base)
-        md += [f"The rule, for {verdicts.RULES['cnn']} On {top[1:]} x: **{v.outcome}**: {v.evidence}.", ""]
+        v = verdicts.learns_as_well(rule, other, base_name, mine, base)
+        md += [f"The rule, for {verdicts.RULES[rule]} On {top[1:]} x: **{v.outcome}**: {v.evidence}.", ""]
         ctx.findings.append(v.line() + ".")
     return md
 

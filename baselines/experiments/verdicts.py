@@ -22,8 +22,8 @@ SPEARMAN_FALL = -0.7
 """Fig. 4: a falling curve has Spearman(theta, IQM) at most this."""
 FIG5_BAND = (0.85, 1.15)
 """Fig. 5: "almost equal to 1" is a ratio within this band."""
-CNN_TOLERANCE = 1.05
-"""The egocentric CNN's rule: "at least as well" allows a ratio of steps up to this."""
+AS_WELL_TOLERANCE = 1.05
+"""The rules "cnn" and "epochs": "at least as well" allows a ratio of steps up to this."""
 
 RULES: dict[str, str] = {
     "Fig. 4": (
@@ -61,6 +61,11 @@ RULES: dict[str, str] = {
         "the CNN before it if it learns at least as well on the 10 x run. A trial's score is its mean steps over its "
         "last 100 training episodes; the ratio IQM(candidate) / IQM(default) over trials, 95 % CI (each side "
         "resampled). At least as well: the ratio at most 1.05 and its CI reaching 1 or lying below it."
+    ),
+    "epochs": (
+        "whether the egocentric PPOVector trains 2 update epochs per rollout instead of CleanRL's 4 (issue 31: the "
+        "trainer's env-steps/s; stated before its runs): the candidate replaces the default if it learns at least "
+        "as well on the 10 x run, scored, compared and judged as in the rule 'cnn'."
     ),
 }
 """Each claim's rule in one paragraph: docs/paper-notes.md prints them (docs/generated/verdict_rules.md)."""
@@ -215,13 +220,18 @@ def gap_closes(what: str, gaps: Mapping[int | None, tuple[float, float, float]])
     return Verdict(what, "where does the test/train gap close?", outcome, "test / train IQM ratio [95 % CI]", figures)
 
 
-def cnn_default(candidate: str, default: str, cand: Sequence[float], base: Sequence[float]) -> Verdict:
-    """The egocentric CNN's rule (:data:`RULES`, "cnn"): per-trial scores of the candidate and the default."""
+LEARNS_AS_WELL = {"cnn": "Egocentric CNN", "epochs": "Egocentric PPO's update epochs"}
+"""The rules that judge a candidate default of the egocentric PPO on the 10 x run, and what each decides."""
+
+
+def learns_as_well(rule: str, candidate: str, default: str, cand: Sequence[float], base: Sequence[float]) -> Verdict:
+    """The rules "cnn" and "epochs" (:data:`RULES`): per-trial scores of the candidate and the default."""
     r, lo, hi = stats.ratio_of_iqms(np.asarray(cand, dtype=float), np.asarray(base, dtype=float))
-    ok = r <= CNN_TOLERANCE and lo <= 1.0
+    ok = r <= AS_WELL_TOLERANCE and lo <= 1.0
     outcome = f"{candidate} {'learns at least' if ok else 'does not learn'} as well as {default}"
     evidence = (
         f"{r:.3f} [{lo:.3f}, {hi:.3f}] ({len(cand)} and {len(base)} trials; IQM {stats.iqm(cand):.0f} and "
         f"{stats.iqm(base):.0f} steps)"
     )
-    return Verdict("Egocentric CNN", f"{candidate} against {default}", outcome, "ratio of IQMs [95 % CI]", evidence)
+    what = LEARNS_AS_WELL[rule]
+    return Verdict(what, f"{candidate} against {default}", outcome, "ratio of IQMs [95 % CI]", evidence)
