@@ -3,7 +3,8 @@
 ``python benchmarks/train_throughput.py``: for each obs mode, env-steps/s of ``PPOVector.learn`` and where
 the time goes (env steps, rollout forward passes, GAE + updates), beside the machine's CartPole-v1 rate and
 the bare vector env's random-action rate at the same N (the ceiling the trainer approaches); egocentric maps
-with both CNNs (``PPOVectorConfig.cnn``) at one and two torch threads.
+with both CNNs (``PPOVectorConfig.cnn``) at one and two torch threads, and the candidate default of the rule
+"epochs" (the default CNN with 2 update epochs).
 """
 
 from __future__ import annotations
@@ -44,10 +45,16 @@ def main() -> None:
     runs = [("features", n, "plain", 1, args.features_steps) for n in args.num_envs]
     n0 = args.num_envs[0]
     runs += [("egocentric", n0, cnn, t, args.egocentric_steps) for cnn in ("plain", "scales") for t in (1, 2)]
-    default_cnn = PPOVectorConfig(obs_mode="egocentric").encoder
+    default = PPOVectorConfig(obs_mode="egocentric")
+    default_cnn = default.encoder
+    # the candidate default of the rule "epochs" (ppo_vector_egocentric_2ep): the default CNN, 2 update epochs
+    candidate = 2 if default.update_epochs != 2 else None
+    if candidate:
+        runs += [("egocentric", n0, f"{default_cnn}, {candidate} epochs", t, args.egocentric_steps) for t in (1, 2)]
     bare_rates: dict[tuple[str, int], float] = {}
     for mode, n, cnn, threads, steps in runs:
-        cfg = PPOVectorConfig(obs_mode=mode, num_envs=n, cnn=cnn, threads=threads)
+        epochs = {"update_epochs": candidate} if cnn.endswith(" epochs") else {}
+        cfg = PPOVectorConfig(obs_mode=mode, num_envs=n, cnn=cnn.split(",")[0], threads=threads, **epochs)
         agent = PPOVector(cfg, seed=0, env_id=args.env_id)
         t0 = time.perf_counter()
         agent.learn(steps)
@@ -60,7 +67,10 @@ def main() -> None:
             f"| {agent.num_timesteps / wall:,.0f} | {tm.env / wall:.0%} | {tm.forward / wall:.0%} "
             f"| {tm.update / wall:.0%} | {bare_rates[mode, n]:,.0f} |"
         )
-    print("\ntargets (issue 31): features >= 30 000 env-steps/s, egocentric >= 4 000")
+    print(
+        f"\ntargets (issue 31): features >= 30 000 env-steps/s, egocentric >= 4 000 (the default: {default_cnn}, "
+        f"{default.update_epochs} update epochs)"
+    )
 
 
 def _cnn_label(mode: str, cnn: str, default: str) -> str:
