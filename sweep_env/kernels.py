@@ -498,6 +498,19 @@ def _step(
     return ended
 
 
+STEP_FIELDS = ("tables", "heading", "cell", "x", "y", "swept", "steps", "target", "area", "seeds", "observing")
+STEP_FIELDS += ("draws",)
+"""What :func:`step` reads of a vector env besides the actions, in :func:`_step`'s order (:func:`step_state`)."""
+
+
+def _step_bound(s: Any, act: np.ndarray, reset: np.ndarray, max_steps: int, blocks: tuple) -> int:
+    """:func:`_step` with the arrays of a :func:`step_state`."""
+    return _step(
+        *(s.tables, act, reset, s.heading, s.cell, s.x, s.y, s.swept, s.steps, s.target, s.area, s.seeds),
+        *(max_steps, s.observing, s.draws, blocks),
+    )
+
+
 def _outputs(
     ints: np.ndarray, floats: np.ndarray, flags: np.ndarray, sensed: np.ndarray, distances: np.ndarray
 ) -> tuple[Moves, Readings]:
@@ -775,6 +788,7 @@ _views = _outputs  # the Python function, for the wrapper: the kernels call the 
 if numba is not None:
     from llvmlite import ir
     from numba.core import types
+    from numba.experimental import structref
     from numba.extending import intrinsic
 
     @intrinsic
@@ -804,12 +818,24 @@ if numba is not None:
         _inline(_front_one),
         _inline(_observe_one),
     )
-    _observe, _step, _valid = _jit(_observe), _jit(_step), _jit(_valid)
+    _observe, _step, _valid, _step_bound = _jit(_observe), _jit(_step), _jit(_valid), _jit(_step_bound)
     _deviates_one, _outputs = _inline(_deviates_one), _inline(_outputs)
     _forward_noisy, _deviates, _destinations = _jit(_forward_noisy), _jit(_deviates), _jit(_destinations)
     _ego_sense_one = _jit(_ego_sense_one)
     _ego_sense = numba.njit(cache=True, nogil=True, parallel=True)(_ego_sense)
     _ego_crops = numba.njit(cache=True, nogil=True, parallel=True)(_ego_crops)
+
+    @structref.register
+    class StepStateType(types.StructRef):
+        """numba's type of :class:`StepState` (the fields' types as given, literals widened)."""
+
+        def preprocess_fields(self, fields: Any) -> Any:
+            return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+    class StepState(structref.StructRefProxy):
+        """The arrays of :func:`step_state` as one object numba unboxes at once."""
+
+    structref.define_proxy(StepState, StepStateType, list(STEP_FIELDS))
 
 
 def sweep(t: Tables, envs: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -872,10 +898,8 @@ def observe(
     return out
 
 
-def step(
+def step_state(
     t: Tables,
-    act: np.ndarray,
-    reset: np.ndarray,
     heading: np.ndarray,
     cell: np.ndarray,
     x: np.ndarray,
@@ -885,21 +909,26 @@ def step(
     target: np.ndarray,
     area: np.ndarray,
     seeds: np.ndarray,
-    max_steps: int,
     obs: Observing,
     draws: np.ndarray,
-) -> tuple[Moves, Readings, int]:
-    """One step of every env in one compiled pass (:func:`_step`): the moves and their rewards, the readings, and
-    how many envs ended (-1, nothing done, if an action is not in {0, 1, 2}). ``heading``, ``cell``, ``x``,
-    ``y``, ``swept``, ``steps``, ``draws`` (n, 6) and the state are updated in place. ``t`` and ``obs`` may be
-    given as plain tuples (``tuple(t)``): numba then unboxes them faster."""
+) -> Any:
+    """The arrays :func:`step` reads and updates, bound once (the arrays themselves, not copies): a numba
+    StructRef, so that a step unboxes one object instead of some 45 arrays (about 5 us a call at N = 64, a
+    tenth of the step). ``heading``, ``cell``, ``x``, ``y``, ``swept``, ``steps``, ``draws`` (n, 6) and the
+    state are updated in place by each step; an array rebound after this call is not seen."""
+    if numba is None:
+        raise ImportError("kernels.step_state needs numba: pip install 'sweepfield[fast]'")
+    return StepState(tuple(t), heading, cell, x, y, swept, steps, target, area, seeds, tuple(obs), draws)
+
+
+def step(state: Any, act: np.ndarray, reset: np.ndarray, max_steps: int) -> tuple[Moves, Readings, int]:
+    """One step of every env of ``state`` (:func:`step_state`) in one compiled pass (:func:`_step`): the moves
+    and their rewards, the readings, and how many envs ended (-1, nothing done, if an action is not in
+    {0, 1, 2}); envs ``reset`` this step ignore their action."""
     n = len(act)
     blocks = (np.empty((4, n), dtype=np.int64), np.empty((4, n)), np.empty((4, n), dtype=bool))
     blocks += (np.empty((n, 3), dtype=np.int64), np.empty((n, 3)))
-    ended = _step(
-        *(tuple(t), act, reset, heading, cell, x, y, swept, steps, target, area, seeds, max_steps, tuple(obs)),
-        *(draws, blocks),
-    )
+    ended = _step_bound(state, act, reset, max_steps, blocks)
     return (*_views(*blocks), ended)
 
 

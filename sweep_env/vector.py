@@ -219,10 +219,14 @@ class SweepFieldVectorEnv(VectorEnv):
         )
         self._no_draws = np.zeros((n, 6))  # the noise-free step's draws: none
         self._step_draws = np.zeros((n, 6))  # the fused step's noise, drawn in place
-        self._plain = (tuple(self.tables), tuple(self.observing))  # what numba unboxes fastest
         # One compiled pass per step, where the kernels know every rule the config asks for.
         self._fused = self._fast and cfg.theta_mode == "fixed" and not body.strip_upto and cfg.reward_mode == "paper"
         self._fused = self._fused and not cfg.collision_penalty
+        if self._fused:  # the arrays it reads, bound once (these arrays are only ever changed in place)
+            self._bound = kernels.step_state(
+                *(self.tables, self.heading, self.cell, self.x, self.y, self.swept, self.steps, self.target),
+                *(self.area, self.noise_seed, self.observing, self._step_draws),
+            )
         self._allocated = True
         if self.pinned is not None:  # one slot, filled once
             self._fill_slot(0, self.pinned, episode_seed(cfg, None))
@@ -445,11 +449,7 @@ class SweepFieldVectorEnv(VectorEnv):
         if self._pending:  # NEXT_STEP autoreset: this step resets them and ignores their actions
             for i in np.flatnonzero(reset):
                 self._reset_env(i)
-        tables, observing = self._plain
-        mv, r, ended = kernels.step(
-            *(tables, act, reset, self.heading, self.cell, self.x, self.y, self.swept, self.steps),
-            *(self.target, self.area, self.noise_seed, self.max_episode_steps or 0, observing, self._step_draws),
-        )
+        mv, r, ended = kernels.step(self._bound, act, reset, self.max_episode_steps or 0)
         if ended < 0:
             return None
         obs, info = self._finish(r, mv.gain, mv.gain_max, mv.collided, ALL, (mv.coverage, mv.coverage_gain))
