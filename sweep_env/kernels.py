@@ -86,6 +86,9 @@ class Tables(NamedTuple):
     """(n, cells) int8: each env's frontier flags (EgoBatch.frontier), kept up to date as cells are swept and
     sensed, their counts in channel 3 of the blocks; a dummy without the frontier channel."""
     has_frontier: bool = False
+    keep_state: bool = True
+    """Whether a sweep also writes ``flat_state`` (2: swept). Without it only the bit planes change: the fused
+    noise-free step reads nothing else, and the vector env rebuilds the bytes from the planes when read."""
 
 
 class Observing(NamedTuple):
@@ -220,7 +223,7 @@ def _sweep_one(t: Tables, i: int, cell: int, row: int) -> int:
     # The step's helpers bind the members they read before any branch: a member read inside a branch makes
     # numba count references to every array of the tuple there (about 0.2 us per call). Not _ego_mark and
     # _ego_count: inside the compiled _ego_sense_one the bound form measured 5x slower (docs/design.md).
-    state, runs, ego, has_frontier = t.flat_state, t.sweep_runs, t.ego, t.has_frontier
+    state, runs, ego, has_frontier, keep = t.flat_state, t.sweep_runs, t.ego, t.has_frontier, t.keep_state
     bits, origin, nruns = t.planes[i], t.base[i], t.sweep_nruns[row]
     g = 0
     for r in range(nruns):
@@ -234,7 +237,8 @@ def _sweep_one(t: Tables, i: int, cell: int, row: int) -> int:
             if ego:
                 _ego_count(t, i, c, 0)
                 _ego_mark(t, i, c, 1)
-            state[origin + c] = 2
+            if keep:
+                state[origin + c] = 2
             if has_frontier:
                 _frontier_swept(t, i, c)
     return g
@@ -422,32 +426,19 @@ def _observe(
         _observe_one(t, envs[j], j, heading, cell, obs, draws, out)
 
 
-def _step(
-    tables: tuple,
-    act: np.ndarray,
-    reset: np.ndarray,
-    heading: np.ndarray,
-    cell: np.ndarray,
-    x: np.ndarray,
-    y: np.ndarray,
-    swept: np.ndarray,
-    steps: np.ndarray,
-    target: np.ndarray,
-    area: np.ndarray,
-    seeds: np.ndarray,
-    max_steps: int,
-    observing: tuple,
-    draws: np.ndarray,
-    blocks: tuple,
-) -> int:
-    """One step of every env: its step count, its noise (:func:`_deviates_one` into ``draws`` row i, with any
-    noise on), its move (noise-free, or with the motion deviates), its turn, eq. (3)'s reward, terminated,
-    truncated, coverage, then its readings (:func:`_observe_one`). Envs ``reset`` this step (NEXT_STEP) ignore
-    their action: reward 0, not done. Returns how many envs ended their episode, or -1 (nothing changed) if an
-    action is not in {0, 1, 2}."""
+def _step(s: Any, act: np.ndarray, reset: np.ndarray, max_steps: int, blocks: tuple) -> int:
+    """One step of every env of ``s`` (:func:`step_state`): its step count, its noise (:func:`_deviates_one` into
+    ``draws`` row i, with any noise on), its move (noise-free, or with the motion deviates), its turn, eq. (3)'s
+    reward, terminated, truncated, coverage, then its readings (:func:`_observe_one`). Envs ``reset`` this step
+    (NEXT_STEP) ignore their action: reward 0, not done. Returns how many envs ended their episode, or -1
+    (nothing changed) if an action is not in {0, 1, 2}."""
     if not _valid(act, 3):
         return -1
-    t, obs = Tables(*tables), Observing(*observing)
+    # The arrays bound once here: the step's only reads of the StructRef (a call passing them on would count
+    # references to each of them, about 2 us a step).
+    t, obs = Tables(*s.tables), Observing(*s.observing)
+    heading, cell, x, y, swept, steps = s.heading, s.cell, s.x, s.y, s.swept, s.steps
+    target, area, seeds, draws = s.target, s.area, s.seeds, s.draws
     ints, floats, flags, sensed, distances = blocks
     moves, out = _outputs(ints, floats, flags, sensed, distances)
     len_std, ang_std, gain_max = obs.len_std, obs.ang_std, t.gain_max
@@ -500,15 +491,7 @@ def _step(
 
 STEP_FIELDS = ("tables", "heading", "cell", "x", "y", "swept", "steps", "target", "area", "seeds", "observing")
 STEP_FIELDS += ("draws",)
-"""What :func:`step` reads of a vector env besides the actions, in :func:`_step`'s order (:func:`step_state`)."""
-
-
-def _step_bound(s: Any, act: np.ndarray, reset: np.ndarray, max_steps: int, blocks: tuple) -> int:
-    """:func:`_step` with the arrays of a :func:`step_state`."""
-    return _step(
-        *(s.tables, act, reset, s.heading, s.cell, s.x, s.y, s.swept, s.steps, s.target, s.area, s.seeds),
-        *(max_steps, s.observing, s.draws, blocks),
-    )
+"""What :func:`step` reads of a vector env besides the actions (:func:`step_state`)."""
 
 
 def _outputs(
@@ -818,7 +801,7 @@ if numba is not None:
         _inline(_front_one),
         _inline(_observe_one),
     )
-    _observe, _step, _valid, _step_bound = _jit(_observe), _jit(_step), _jit(_valid), _jit(_step_bound)
+    _observe, _step, _valid = _jit(_observe), _jit(_step), _jit(_valid)
     _deviates_one, _outputs = _inline(_deviates_one), _inline(_outputs)
     _forward_noisy, _deviates, _destinations = _jit(_forward_noisy), _jit(_deviates), _jit(_destinations)
     _ego_sense_one = _jit(_ego_sense_one)
@@ -928,7 +911,7 @@ def step(state: Any, act: np.ndarray, reset: np.ndarray, max_steps: int) -> tupl
     n = len(act)
     blocks = (np.empty((4, n), dtype=np.int64), np.empty((4, n)), np.empty((4, n), dtype=bool))
     blocks += (np.empty((n, 3), dtype=np.int64), np.empty((n, 3)))
-    ended = _step_bound(state, act, reset, max_steps, blocks)
+    ended = _step(state, act, reset, max_steps, blocks)
     return (*_views(*blocks), ended)
 
 

@@ -132,8 +132,9 @@ class SweepFieldVectorEnv(VectorEnv):
         self.ncells = nc = lay.shape[0] * lay.shape[1]
         self.stride, self.pad, self.shape = lay.stride, lay.pad, lay.shape  # the same for every layout of a config
         self.grid = Grid(lay.pad, lay.stride, lay.shape)
-        self.state = np.zeros((n, nc), dtype=np.int8)
-        self.flat_state = self.state.reshape(-1)  # one flat index per (env, cell): the fastest gathers
+        self._state = np.zeros((n, nc), dtype=np.int8)  # read as self.state (rebuilt from the planes if stale)
+        self._stale = False
+        self.flat_state = self._state.reshape(-1)  # one flat index per (env, cell): the fastest gathers
         self.base = np.arange(n, dtype=np.int64) * nc
         # The layout tables live in slots, env i reading slot env_slot[i] (one slot when pinned). Sensor and band
         # steps are cell-major, (slot, cell, heading) uint8, so one cache line holds every reading at a cell;
@@ -204,13 +205,19 @@ class SweepFieldVectorEnv(VectorEnv):
         known = self.ego_batch.known if ego else np.zeros((1, 1), dtype=np.int8)
         dummy = np.zeros((1, 3, 1, 1), dtype=observations.COUNT_DTYPE)
         blocks = self.ego_batch.blocks if ego else dict.fromkeys((4, 16), dummy)
+        # One compiled pass per step, where the kernels know every rule the config asks for.
+        self._fused = self._fast and cfg.theta_mode == "fixed" and not body.strip_upto and cfg.reward_mode == "paper"
+        self._fused = self._fused and not cfg.collision_penalty
+        has_frontier = ego and self.ego_batch.frontier is not None
+        frontier = {"frontier": self.ego_batch.frontier, "has_frontier": True} if has_frontier else {}
         self.tables = kernels.Tables(
             *(self.flat_state, self.base, self.band_cm, self.sense_cm, self.reach_bits, self.env_slot, nc),
             *(self.move_flat, self.move_cells, self.move_dx, self.move_dy, self.footprint, self.front, self.front_len),
             *(lay.stride, lay.shape[0], lay.pad, self.move_length, self.gain_max, ego, known, blocks[4], blocks[16]),
             *kernels.cell_runs([self.front[h, : self.front_len[h]] for h in range(8)]),
             *(self.planes, *kernels.cell_runs([*body.crescents, self.footprint])),
-            *(self.ego_batch.frontier, True) if ego and self.ego_batch.frontier is not None else (),
+            **frontier,
+            keep_state=not self._fused or ego,  # the egocentric maps and the NumPy steps read the bytes
         )
         self.all_envs = np.arange(n, dtype=np.int64)
         self.observing = kernels.Observing(
@@ -219,9 +226,6 @@ class SweepFieldVectorEnv(VectorEnv):
         )
         self._no_draws = np.zeros((n, 6))  # the noise-free step's draws: none
         self._step_draws = np.zeros((n, 6))  # the fused step's noise, drawn in place
-        # One compiled pass per step, where the kernels know every rule the config asks for.
-        self._fused = self._fast and cfg.theta_mode == "fixed" and not body.strip_upto and cfg.reward_mode == "paper"
-        self._fused = self._fused and not cfg.collision_penalty
         if self._fused:  # the arrays it reads, bound once (these arrays are only ever changed in place)
             self._bound = kernels.step_state(
                 *(self.tables, self.heading, self.cell, self.x, self.y, self.swept, self.steps, self.target),
@@ -265,6 +269,26 @@ class SweepFieldVectorEnv(VectorEnv):
                 self.planes[i, :, 1] = self.fresh_words[self.env_slot[i]]
             for i, ego in enumerate(self.egos or ()):
                 self.ego_batch.bind(i, ego, self.state[i])  # its unpickled map into the batch, recounted
+
+    @property
+    def state(self) -> np.ndarray:
+        """(N, cells) int8: each env's swept map (0 outside the working area, 1 unswept, 2 swept). The fused
+        noise-free step keeps only the bit planes (all it reads); the bytes are rebuilt from them when read."""
+        if self._stale:
+            self._state[:] = self._state_from_planes(slice(None))
+            self._stale = False
+        return self._state
+
+    def _state_from_planes(self, rows: Any) -> np.ndarray:
+        """Rows ``rows`` of the swept map from the bit planes: 1 where unswept, 2 where working and not unswept."""
+        planes = self.planes[rows]
+        unswept, working = (
+            np.unpackbits(
+                np.ascontiguousarray(planes[..., k]).view(np.uint8), axis=-1, count=self.ncells, bitorder="little"
+            )
+            for k in (0, 1)
+        )
+        return (2 * working - unswept).astype(np.int8)
 
     def layout(self, i: int) -> Layout:
         """Env i's layout (the pinned one, or its layout seed's from the process's layout cache)."""
@@ -336,7 +360,7 @@ class SweepFieldVectorEnv(VectorEnv):
         self.layout_seed[i] = layout_seed
         self._set_layout(i, layout_seed)
         slot = int(self.env_slot[i])
-        self.state[i] = np.unpackbits(self.fresh_bits[slot], count=self.ncells, bitorder="little")  # 1: unswept
+        self._state[i] = np.unpackbits(self.fresh_bits[slot], count=self.ncells, bitorder="little")  # 1: unswept
         self.planes[i] = self.fresh_words[slot, :, None]  # unswept = working at the start
         start = int(self.slot_start[slot])
         row, col = divmod(start, self.stride)
@@ -450,6 +474,7 @@ class SweepFieldVectorEnv(VectorEnv):
             for i in np.flatnonzero(reset):
                 self._reset_env(i)
         mv, r, ended = kernels.step(self._bound, act, reset, self.max_episode_steps or 0)
+        self._stale = not self.tables.keep_state
         if ended < 0:
             return None
         obs, info = self._finish(r, mv.gain, mv.gain_max, mv.collided, ALL, (mv.coverage, mv.coverage_gain))
@@ -691,6 +716,7 @@ class SweepFieldVectorEnv(VectorEnv):
         """Sweep the footprints of envs ``idx`` at ``cells``; return the cells each newly swept."""
         if self._fast:
             gain = kernels.sweep(self.tables, idx, cells)
+            self._stale = not self.tables.keep_state
         else:
             where = (cells + self.base[idx])[:, None] + self.footprint
             fresh = self.flat_state[where] == UNSWEPT

@@ -99,6 +99,32 @@ def test_kernels_on_a_subset_of_envs_in_any_order():
     )
 
 
+@needs_numba
+@pytest.mark.parametrize("kw", [{"max_episode_steps": 90}, {"motion_noise": 1.0, "layout_seed": 1}])
+def test_the_fused_step_keeps_the_planes_and_rebuilds_the_swept_map_from_them(kw):
+    # The fused noise-free (and noisy) step writes only the bit planes; `state` is rebuilt from them when read,
+    # equal to the NumPy path's bytes, in a sub-env's view and through a copy, which then steps on identically.
+    import pickle
+
+    fast, slow = (SweepFieldVectorEnv(4, backend=b, **kw) for b in ("numba", "numpy"))
+    acts = np.random.default_rng(2).integers(0, 3, size=(250, 4))
+    for envs in (fast, slow):
+        envs.reset(seed=1)
+        for a in acts[:200]:
+            envs.step(a)
+    assert fast._fused and not fast.tables.keep_state
+    assert fast._stale  # the bytes lag behind the planes until read
+    assert (fast.flat_state == 2).sum() < (slow.state == 2).sum()
+    assert np.array_equal(fast.state, slow.state) and not fast._stale
+    fast.step(acts[200])
+    slow.step(acts[200])
+    assert np.array_equal(fast.sub_env(3).field.state, slow.sub_env(3).field.state)
+    copy = pickle.loads(pickle.dumps(fast))
+    for a in acts[201:]:
+        _same(copy.step(a), slow.step(a))
+    assert np.array_equal(copy.state, slow.state)
+
+
 def test_a_copy_chooses_its_backend_where_it_is_loaded(monkeypatch):
     import pickle
 
