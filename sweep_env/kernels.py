@@ -219,13 +219,23 @@ def _sweep_one(t: Tables, i: int, cell: int, row: int) -> int:
     (``row`` its heading: the footprint before it is swept already, so only the crescent can gain) or the whole
     footprint (``row`` FOOTPRINT). Returns the cells that were unswept (state 1), found as the set bits of the
     unswept plane. With egocentric maps each of those is counted swept in its blocks and, if still unknown,
-    marked free (EgoMaps.swept)."""
+    marked free (EgoMaps.swept); with neither the maps nor the bytes (``keep_state``) whole words are cleared."""
     # The step's helpers bind the members they read before any branch: a member read inside a branch makes
     # numba count references to every array of the tuple there (about 0.2 us per call). Not _ego_mark and
     # _ego_count: inside the compiled _ego_sense_one the bound form measured 5x slower (docs/design.md).
     state, runs, ego, has_frontier, keep = t.flat_state, t.sweep_runs, t.ego, t.has_frontier, t.keep_state
     bits, origin, nruns = t.planes[i], t.base[i], t.sweep_nruns[row]
     g = 0
+    if not (keep or ego):  # only the plane changes: each run's bits counted and cleared a word at a time
+        for r in range(nruns):
+            a, n = cell + runs[row, r, 0], runs[row, r, 1]
+            w, s = a >> 6, np.uint64(a & 63)
+            v = _take(bits[w, 0], bits[w + 1, 0], a, n)
+            g += np.int64(_popcount(v))
+            bits[w, 0] &= ~(v << s)
+            if (a & 63) + n > 64:  # the run reaches into the next word (then s > 0: no shift by 64)
+                bits[w + 1, 0] &= ~(v >> (np.uint64(64) - s))
+        return g
     for r in range(nruns):
         a = cell + runs[row, r, 0]
         v = _take(bits[a >> 6, 0], bits[(a >> 6) + 1, 0], a, runs[row, r, 1])
