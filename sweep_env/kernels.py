@@ -77,7 +77,8 @@ class Tables(NamedTuple):
     nruns: np.ndarray
     planes: np.ndarray
     """(n, words, 2) uint64: each env's bit planes (:func:`words`), word by word so that a cache line holds both:
-    [:, :, 0] its unswept cells (state 1), kept with ``flat_state``; [:, :, 1] its working cells (state 1 or 2)."""
+    [:, :, 0] its unswept cells (state 1), the swept map's truth (``flat_state`` follows it where ``keep_state``);
+    [:, :, 1] its working cells (state 1 or 2)."""
     sweep_runs: np.ndarray
     """(9, R, 2): the runs a sweep marks (cell_runs): per heading the cells its noise-free move adds to the
     footprint (Body.crescents, from the new cell), and in row 8 the whole footprint."""
