@@ -14,7 +14,14 @@ import pytest
 import sweep_env
 from baselines.experiments import leaderboard, registry, verdicts
 from baselines.experiments.cli import main as cli
-from baselines.experiments.generalize import SuiteRun, family_scores, level_points, suite_result, suite_runs
+from baselines.experiments.generalize import (
+    SuiteRun,
+    family_scores,
+    level_points,
+    run_suite,
+    suite_result,
+    suite_runs,
+)
 from baselines.experiments.protocol import TrialRecord, run_trial
 from sweep_env import benchmark, stats
 from sweep_env.benchmark import SUITES, Result, action_seed, evaluate, get_suite, load_result
@@ -260,6 +267,21 @@ def test_runs_join_into_a_suites_result_and_a_fixed_policy_serves_both_suites():
     # heldout-v1's rows are indist-v1's cases: a fixed policy's serve, a learner's (trained on rects) do not.
     assert not suite_result("indist-v1", "b", "", 0, [_rec("b", every)], learns=False).limited
     assert suite_result("indist-v1", "b", "", 0, [_rec("b", every)], learns=False).budget == 0
+
+
+def test_a_suites_result_says_where_its_runs_were_made_not_where_it_was_joined():
+    import platform
+
+    rooms = next(r for r in suite_runs("indist-v1", limit=1) if r.tracks == ("rooms",))
+    rec = run_suite("random_bounce", 0, rooms.to_dict())
+    assert rec.made["platform"] == platform.platform() and rec.made["package_version"] == sweep_env.__version__
+    rec.made = {**rec.made, "platform": "elsewhere", "package_version": "0.0.1"}  # a run from another machine
+    res = suite_result("indist-v1", "random_bounce", "", 0, [rec], learns=False)
+    assert res.machine["platform"] == "elsewhere" and res.package_version == "0.0.1"
+    assert "package_version" not in res.machine
+    old = TrialRecord(**{k: v for k, v in rec.to_dict().items() if k != "made"})  # a file from before 0.5.1
+    res = suite_result("indist-v1", "random_bounce", "", 0, [old], learns=False)
+    assert res.machine == {} and res.package_version == ""  # unknown, not the joining machine's
 
 
 def test_a_fixed_policy_scores_the_same_in_heldout_and_indist():

@@ -24,7 +24,7 @@ import numpy as np
 
 from baselines.experiments.protocol import TrialRecord
 from sweep_env import stats
-from sweep_env.benchmark import Result, Suite, get_suite, machine, summarize
+from sweep_env.benchmark import Result, Suite, get_suite, summarize
 from sweep_env.config import check_int
 
 
@@ -102,6 +102,7 @@ def run_suite(agent: str, seed: int, settings: dict[str, Any]) -> TrialRecord:
         eval_episodes=result.episodes,
         budget_steps=result.budget or 0,
         seconds=time.perf_counter() - t0,
+        made={**result.machine, "package_version": result.package_version},
     )
 
 
@@ -135,6 +136,7 @@ def suite_result(
                     continue
                 rows.append({**row, "track": t.name})
     budgets = [r.budget_steps for r in records if r.budget_steps]
+    made = dict(next((r.made for r in records if r.made), {}))  # where the runs were made, if they say
     return Result(
         suite=s.id,
         agent={"name": agent, "description": description},
@@ -144,15 +146,9 @@ def suite_result(
         summary={"tracks": summarize(rows, "track"), "families": summarize(rows, "family")} if rows else {},
         limited=missing > 0,
         num_envs=num_envs,
-        package_version=_version(),
-        machine=machine(),
+        package_version=made.pop("package_version", ""),
+        machine=made,
     )
-
-
-def _version() -> str:
-    import sweep_env
-
-    return sweep_env.__version__
 
 
 # ---------------------------------------------------------------------------------------------- analysis

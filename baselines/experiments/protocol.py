@@ -43,6 +43,9 @@ class TrialRecord:
     """Env steps spent learning: the episodes' steps; SB3 also counts its last, unfinished episode
     and rounds up to whole rollouts (PPO: multiples of n_steps)."""
     seconds: float = 0.0
+    made: dict[str, Any] = field(default_factory=dict)
+    """Where a benchmark run was made: ``sweep_env.benchmark.machine()`` and ``package_version`` (its result
+    file's provenance, not the report's machine); empty in other runs and in files before 0.5.1."""
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
