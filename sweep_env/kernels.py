@@ -617,16 +617,22 @@ def _ego_sense(
     band_model: bool,
     margin: int,
     blocked: np.ndarray,
+    sensed: np.ndarray,
 ) -> None:
     """EgoMaps.sense for env envs[j] at cells[j] facing headings[j], its three readings steps[j] (cell steps):
     free cells along each sensor's band (or centre line) up to the reading, and the obstacle cells it meets.
-    The envs in parallel: each writes only its own map and counts, so the order does not matter."""
+    The envs in parallel: each writes only its own map and counts, so the order does not matter.
+
+    ``sensed[i, d]``: the (cell, steps) env i last sensed along direction d. A sensing that repeats it marks
+    nothing (a map only gains marks until its reset, which forgets ``sensed``), so it is skipped."""
     for j in numba_prange(envs.shape[0]):
+        i, c = envs[j], cells[j]
         for q in range(3):
-            d = dirs[headings[j], q]
-            _ego_sense_one(
-                t, envs[j], cells[j], d, steps[j, q], bands, upto, depth, dstep, dx, dy, band_model, margin, blocked
-            )
+            d, k = dirs[headings[j], q], steps[j, q]
+            if sensed[i, d, 0] == c and sensed[i, d, 1] == k:
+                continue
+            sensed[i, d, 0], sensed[i, d, 1] = c, k
+            _ego_sense_one(t, i, c, d, k, bands, upto, depth, dstep, dx, dy, band_model, margin, blocked)
 
 
 def _ego_sense_one(
@@ -687,7 +693,7 @@ def _ego_crops(
     out: np.ndarray,
 ) -> None:
     """observations._crop_all, compiled: out[j] the (9, 36 * 36) uint8 maps of env envs[j]; ``offsets``
-    (3 scales, 2, 8 headings, 36 * 36) the crop cells' (dy, dx) per scale and heading."""
+    (3 scales, 2, 8 headings, 36 * 36) the crop cells' (dy, dx) per scale and heading (observations.crop_offsets)."""
     h, w = t.nrows, t.stride
     state, known, b4, b16, fr = t.flat_state, t.known, t.blocks4, t.blocks16, t.frontier
     size = offsets.shape[3]
@@ -715,19 +721,19 @@ def _ego_crops(
             blocks = b4 if si == 0 else b16
             shift = 2 if si == 0 else 4  # y >> shift is y // 4 or y // 16, negative y included
             area = 1 << (2 * shift)
-            scale = 255.0 / area
             bh, bw = blocks.shape[2], blocks.shape[3]
             ch = nch * (si + 1)
             for m in range(size):
                 by = (row + offsets[si + 1, 0, hd, m]) >> shift
                 bx = (col + offsets[si + 1, 1, hd, m]) >> shift
                 if 0 <= by < bh and 0 <= bx < bw:
-                    ob = blocks[i, 1, by, bx]
-                    o[ch, m] = np.uint8(blocks[i, 0, by, bx] * scale)
-                    o[ch + 1, m] = np.uint8(ob * scale)
-                    o[ch + 2, m] = np.uint8((area - blocks[i, 2, by, bx] - ob) * scale)
+                    # uint8(count * 255 / area) in integers: 255 / 16 and 255 / 256 are exact binary fractions
+                    ob = np.int64(blocks[i, 1, by, bx])
+                    o[ch, m] = (np.int64(blocks[i, 0, by, bx]) * 255) >> (2 * shift)
+                    o[ch + 1, m] = (ob * 255) >> (2 * shift)
+                    o[ch + 2, m] = ((area - np.int64(blocks[i, 2, by, bx]) - ob) * 255) >> (2 * shift)
                     if nch == 4:
-                        o[ch + 3, m] = np.uint8(blocks[i, 3, by, bx] * scale)
+                        o[ch + 3, m] = (np.int64(blocks[i, 3, by, bx]) * 255) >> (2 * shift)
                 else:
                     o[ch, m], o[ch + 1, m], o[ch + 2, m] = 0, 255, 0
                     if nch == 4:
@@ -947,9 +953,11 @@ def ego_sense(
     body: Any,
     band_model: bool,
     blocked: np.ndarray,
+    sensed: np.ndarray,
 ) -> None:
     """EgoMaps.sense of the envs ``envs`` at ``cells`` facing ``headings`` with readings ``steps`` (n, 3) in cell
-    steps, into the maps of ``t`` (band or centre-line sensors; ``blocked``: each slot's obstacles as bits)."""
+    steps, into the maps of ``t`` (band or centre-line sensors; ``blocked``: each slot's obstacles as bits;
+    ``sensed``: EgoBatch.sensed, each env's last sensing per direction, updated here)."""
     from sweep_env.observations import band_tables
     from sweep_env.sensors import SENSOR_DIRS
 
@@ -957,7 +965,7 @@ def ego_sense(
     margin = body.radius if band_model else 0
     _ego_sense(
         *(t, envs, cells, headings, steps.astype(np.int64), SENSOR_DIRS, bands, upto, depth, dstep, dx, dy),
-        *(band_model, margin, blocked),
+        *(band_model, margin, blocked, sensed),
     )
 
 
@@ -968,7 +976,7 @@ def ego_crops(t: Tables, envs: np.ndarray, cells: np.ndarray, headings: np.ndarr
 
     nch = 12 if t.has_frontier else 9
     out = np.empty((len(envs), nch, EGO_SIZE * EGO_SIZE), dtype=np.uint8)
-    _ego_crops(t, envs, cells, headings, crop_offsets(), out)
+    _ego_crops(t, envs, cells, headings, crop_offsets(np.int16), out)  # int16: a heading's table fits L1
     return out.reshape(len(envs), nch, EGO_SIZE, EGO_SIZE)
 
 

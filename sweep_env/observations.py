@@ -122,6 +122,8 @@ class EgoMaps:
         """Cells swept or newly known free since the frontier was last brought up to date (:func:`refresh_frontier`)."""
         self.bound = False
         """Whether ``known`` and ``counts`` are rows of an :class:`EgoBatch` (the vector env's)."""
+        self.sensed: np.ndarray | None = None
+        """Bound: the batch's row of :attr:`EgoBatch.sensed`, forgotten at :meth:`reset`."""
 
     def reset(self, layout, body) -> None:
         """Forget everything for a new episode on ``layout``."""
@@ -130,6 +132,7 @@ class EgoMaps:
         self.pending = []
         if self.bound:  # the batch's rows, zeroed in place
             self.known[:] = UNKNOWN
+            self.sensed[:] = -1
             if self.frontier is not None:
                 self.frontier[:] = 0
             self._zero_counts()
@@ -148,7 +151,11 @@ class EgoMaps:
                 a.fill(0)
 
     def __getstate__(self) -> dict:
-        state = {k: v for k, v in self.__dict__.items() if k not in ("known", "counts", "bound", "frontier", "pending")}
+        state = {
+            k: v
+            for k, v in self.__dict__.items()
+            if k not in ("known", "counts", "bound", "frontier", "pending", "sensed")
+        }
         if "known" in self.__dict__:
             state["known_bits"] = (np.packbits(self.known == FREE), np.packbits(self.known == OBSTACLE))
         return state
@@ -157,7 +164,7 @@ class EgoMaps:
         bits = state.pop("known_bits", None)
         self.__dict__.update(state)
         self.counts, self.bound = None, False  # rebuilt at the next crop, from `known` and the swept map
-        self.frontier, self.pending = None, []
+        self.frontier, self.pending, self.sensed = None, [], None
         if bits is not None:
             n = self.layout.shape[0] * self.layout.shape[1]
             free, obstacle = (np.unpackbits(b, count=n).astype(bool) for b in bits)
@@ -356,10 +363,10 @@ _DX = {s: np.stack([_OFFSETS[(s, h)][1] for h in range(8)]) for s in EGO_SCALES}
 
 
 @functools.cache
-def crop_offsets() -> np.ndarray:
-    """(3 scales, 2, 8 headings, 36 * 36) int64: the crop cells' (dy, dx) per scale and heading, for the
+def crop_offsets(dtype: type = np.int64) -> np.ndarray:
+    """(3 scales, 2, 8 headings, 36 * 36) ``dtype``: the crop cells' (dy, dx) per scale and heading, for the
     compiled crops (``sweep_env.kernels.ego_crops``)."""
-    return np.stack([np.stack([_DY[s], _DX[s]]) for s in EGO_SCALES]).astype(np.int64)
+    return np.stack([np.stack([_DY[s], _DX[s]]) for s in EGO_SCALES]).astype(dtype)
 
 
 @functools.cache
@@ -397,6 +404,9 @@ class EgoBatch:
         self.counts = {s: {c: a[:, k] for k, c in enumerate(channels)} for s, a in self.blocks.items()}
         self.pending: list[np.ndarray] = []
         """Cells (flat over every robot's map) newly known free by :meth:`sense`, for the frontier."""
+        self.sensed = np.full((n, 8, 2), -1, dtype=np.int64)
+        """(n, 8 directions, 2): the (cell, steps) of each robot's last sensing along each direction by the
+        compiled sensing (kernels.ego_sense), which skips a repeat; -1 since the robot's map was reset or bound."""
 
     def bind(self, i: int, ego: EgoMaps, state: np.ndarray | None = None) -> None:
         """Make row i ``ego``'s storage; with ``state`` (its swept map), move its current map in and recount."""
@@ -407,6 +417,8 @@ class EgoBatch:
         if self.frontier is not None:
             ego.frontier = self.frontier[i]
         ego.bound = True
+        ego.sensed = self.sensed[i]
+        ego.sensed[:] = -1
         if state is not None:
             ego._rebuild_counts(state)
 

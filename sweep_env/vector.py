@@ -864,7 +864,10 @@ class SweepFieldVectorEnv(VectorEnv):
                 scale = self.dir_scale[heading]
                 steps = np.maximum(1, np.round((d + self.body.sensor_offset) / scale + 0.5)).astype(np.int64)
             band = cfg.sensor_model == "band"
-            kernels.ego_sense(self.tables, envs, cells, heading, steps, self.body, band, self.blocked_bits)
+            kernels.ego_sense(
+                *(self.tables, envs, cells, heading, steps, self.body, band, self.blocked_bits),
+                self.ego_batch.sensed,
+            )
             maps = kernels.ego_crops(self.tables, envs, cells, heading)
         else:
             if cfg.continuous:  # env by env (EgoMaps.sense_steered)

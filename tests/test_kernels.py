@@ -82,6 +82,21 @@ def test_kernels_give_the_numpy_paths_trajectories_bit_for_bit(case):
 
 
 @needs_numba
+def test_a_repeated_sensing_is_skipped_and_a_reset_forgets_it():
+    # kernels.ego_sense skips a sensor whose (cell, steps) along its direction repeats the env's last: on one
+    # pinned layout every episode starts at the same pose with the same readings, which must be sensed again.
+    kw = {"obs_mode": "egocentric", "layout_seed": 6, "max_episode_steps": 25}
+    fast = SweepFieldVectorEnv(3, backend="numba", **kw)
+    fast.reset(seed=0)
+    start = fast.ego_batch.sensed.copy()
+    assert (start[:, :, 0] == fast.cell[:, None]).sum(axis=1).tolist() == [3, 3, 3]  # one sensing per sensor
+    fast.step(np.array([1, 1, 1]))  # turn left: three new directions
+    fast.step(np.array([2, 2, 2]))  # and back: the three first ones repeat, so nothing is marked
+    assert np.array_equal(fast.ego_batch.sensed[:, [0, 2, 6]], start[:, [0, 2, 6]])
+    _same(_trajectory("numba", 120, **kw), _trajectory("numpy", 120, **kw))
+
+
+@needs_numba
 def test_kernels_on_a_subset_of_envs_in_any_order():
     # The observations of a few envs (an autoreset of some): the kernels index them as the NumPy path does.
     fast, slow = (SweepFieldVectorEnv(6, backend=b, layout_seed=2) for b in ("numba", "numpy"))
