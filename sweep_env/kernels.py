@@ -70,7 +70,7 @@ class Tables(NamedTuple):
     known: np.ndarray
     """(n, cells) int8: each env's sensed map (observations.EgoBatch.known); a dummy without maps."""
     blocks4: np.ndarray
-    """(n, 3, rows, columns) int16: the block counts at 4 px per cell (EgoBatch.blocks[4]); a dummy without."""
+    """(n, 3, rows, columns) int8: the block counts at 4 px per cell (EgoBatch.blocks[4]); a dummy without."""
     blocks16: np.ndarray
     runs: np.ndarray
     """(8, R, 2): per heading the front field's runs of row-contiguous cells (start offset, length): cell_runs."""
@@ -717,27 +717,32 @@ def _ego_crops(
                 o[0, m], o[1, m], o[2, m] = 0, 255, 0
                 if nch == 4:
                     o[3, m] = 0
-        for si in range(2):
-            blocks = b4 if si == 0 else b16
-            shift = 2 if si == 0 else 4  # y >> shift is y // 4 or y // 16, negative y included
-            area = 1 << (2 * shift)
-            bh, bw = blocks.shape[2], blocks.shape[3]
-            ch = nch * (si + 1)
-            for m in range(size):
-                by = (row + offsets[si + 1, 0, hd, m]) >> shift
-                bx = (col + offsets[si + 1, 1, hd, m]) >> shift
-                if 0 <= by < bh and 0 <= bx < bw:
-                    # uint8(count * 255 / area) in integers: 255 / 16 and 255 / 256 are exact binary fractions
-                    ob = np.int64(blocks[i, 1, by, bx])
-                    o[ch, m] = (np.int64(blocks[i, 0, by, bx]) * 255) >> (2 * shift)
-                    o[ch + 1, m] = (ob * 255) >> (2 * shift)
-                    o[ch + 2, m] = ((area - np.int64(blocks[i, 2, by, bx]) - ob) * 255) >> (2 * shift)
-                    if nch == 4:
-                        o[ch + 3, m] = (np.int64(blocks[i, 3, by, bx]) * 255) >> (2 * shift)
-                else:
-                    o[ch, m], o[ch + 1, m], o[ch + 2, m] = 0, 255, 0
-                    if nch == 4:
-                        o[ch + 3, m] = 0
+        _crop_blocks(o, b4, i, row, col, offsets[1, :, hd], 2, nch, nch)  # scale 4: one block per 4 x 4 cells
+        _crop_blocks(o, b16, i, row, col, offsets[2, :, hd], 4, 2 * nch, nch)
+
+
+def _crop_blocks(
+    o: np.ndarray, blocks: np.ndarray, i: int, row: int, col: int, off: np.ndarray, shift: int, ch: int, nch: int
+) -> None:
+    """One block scale of :func:`_ego_crops` into channels ch.. of o: ``off`` (2, 36 * 36) its pixels' cell
+    offsets, blocks of 2**shift cells a side (its own function, so that each scale's counts keep their type)."""
+    area = 1 << (2 * shift)
+    bh, bw = blocks.shape[2], blocks.shape[3]
+    for m in range(off.shape[1]):
+        by = (row + off[0, m]) >> shift  # y >> shift is y // 4 or y // 16, negative y included
+        bx = (col + off[1, m]) >> shift
+        if 0 <= by < bh and 0 <= bx < bw:
+            # uint8(count * 255 / area) in integers: 255 / 16 and 255 / 256 are exact binary fractions
+            ob = np.int64(blocks[i, 1, by, bx])
+            o[ch, m] = (np.int64(blocks[i, 0, by, bx]) * 255) >> (2 * shift)
+            o[ch + 1, m] = (ob * 255) >> (2 * shift)
+            o[ch + 2, m] = ((area - np.int64(blocks[i, 2, by, bx]) - ob) * 255) >> (2 * shift)
+            if nch == 4:
+                o[ch + 3, m] = (np.int64(blocks[i, 3, by, bx]) * 255) >> (2 * shift)
+        else:
+            o[ch, m], o[ch + 1, m], o[ch + 2, m] = 0, 255, 0
+            if nch == 4:
+                o[ch + 3, m] = 0
 
 
 # SplitMix64's constants, as sweep_env.noise has them.
@@ -809,6 +814,7 @@ if numba is not None:
     _inline = numba.njit(cache=True, nogil=True, inline="always")
     _sweep_one, _blocked, _bit, _take = _inline(_sweep_one), _inline(_blocked), _inline(_bit), _inline(_take)
     _ego_count, _ego_mark = _inline(_ego_count), _inline(_ego_mark)
+    _crop_blocks = _inline(_crop_blocks)
     _frontier_at, _frontier_swept = _inline(_frontier_at), _inline(_frontier_swept)
     _sweep, _forward, _front_counts = _jit(_sweep), _jit(_forward), _jit(_front_counts)
     _uniform, _pair = _jit(_uniform), _jit(_pair)

@@ -36,10 +36,10 @@ EGO_SIZE = 36  # cells a side: the smallest image Stable-Baselines3's NatureCNN 
 EGO_SCALES = (1, 4, 16)  # px per cell
 EGO_CHANNELS = ("swept", "obstacle", "unknown")
 EGO_COUNTS = ("swept", "obstacle", "free")  # what the block counts hold (unknown = the rest)
-COUNT_DTYPE = np.dtype(np.int16)
-"""The block counts' integer type at every scale: it holds 16 * 16, and is signed for the frontier's changes of
--1. One type for both scales: the compiled crop reads both in one loop (int8 at 4 px would make it a call per
-scale, which measured slower)."""
+COUNT_DTYPES = {4: np.dtype(np.int8), 16: np.dtype(np.int16)}
+"""The block counts' integer type per scale: the smallest that holds s * s, signed for the frontier's changes of
+-1. At 4 px int8 halves the bytes a crop reads: the compiled crops 1.16-1.48x faster on an evicted cache (the
+stepping env's state), about equal on a warm one."""
 FEATURES = ("front", "left", "right", "front_swept", "sin_heading", "cos_heading", "alpha")
 UNKNOWN, FREE, OBSTACLE = 0, 1, 2
 
@@ -143,7 +143,7 @@ class EgoMaps:
         self.counts = {}
         for s in EGO_SCALES[1:]:
             shape = (-(-lay.shape[0] // s), -(-lay.shape[1] // s))
-            self.counts[s] = {c: np.zeros(shape, dtype=COUNT_DTYPE) for c in self.channels}
+            self.counts[s] = {c: np.zeros(shape, dtype=COUNT_DTYPES[s]) for c in self.channels}
 
     def _zero_counts(self) -> None:
         for by_channel in self.counts.values():
@@ -397,7 +397,7 @@ class EgoBatch:
         self.known = np.zeros((n, h * w), dtype=np.int8)
         self.frontier = np.zeros((n, h * w), dtype=np.int8) if "frontier" in channels else None
         self.blocks = {
-            s: np.zeros((n, len(channels), -(-h // s), -(-w // s)), dtype=COUNT_DTYPE) for s in EGO_SCALES[1:]
+            s: np.zeros((n, len(channels), -(-h // s), -(-w // s)), dtype=COUNT_DTYPES[s]) for s in EGO_SCALES[1:]
         }
         """Per scale, (n, channel, block row, block column): the counts of ``channels`` (EGO_COUNTS, then
         ``"frontier"`` where it is shown), in that channel order."""

@@ -203,8 +203,8 @@ class SweepFieldVectorEnv(VectorEnv):
             self.ego_batch = observations.EgoBatch(n, lay.shape, observations.counted_channels(cfg))
         ego = self.egos is not None
         known = self.ego_batch.known if ego else np.zeros((1, 1), dtype=np.int8)
-        dummy = np.zeros((1, 3, 1, 1), dtype=observations.COUNT_DTYPE)
-        blocks = self.ego_batch.blocks if ego else dict.fromkeys((4, 16), dummy)
+        dummy = {s: np.zeros((1, 3, 1, 1), dtype=d) for s, d in observations.COUNT_DTYPES.items()}
+        blocks = self.ego_batch.blocks if ego else dummy
         # One compiled pass per step, where the kernels know every rule the config asks for.
         self._fused = self._fast and cfg.theta_mode == "fixed" and not body.strip_upto and cfg.reward_mode == "paper"
         self._fused = self._fused and not cfg.collision_penalty

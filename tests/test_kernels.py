@@ -174,8 +174,8 @@ def test_kernels_count_by_hand():
     band = np.full((1, 8, 8), 5, dtype=np.uint8)  # (slot, cell, heading)
     band[0, 3, 0] = 1  # facing east from cell 3 the body touches an obstacle within one step
     reach = np.packbits(np.ones(8, dtype=bool), bitorder="little")[None]  # every cell reachable, as bits
-    counts = observations.COUNT_DTYPE  # the vector env's type: the kernels compiled for it, not another
-    known, b4, b16 = np.zeros((1, 8), np.int8), np.zeros((1, 3, 1, 2), counts), np.zeros((1, 3, 1, 1), counts)
+    counts = observations.COUNT_DTYPES  # the vector env's types: the kernels compiled for them, not others
+    known, b4, b16 = np.zeros((1, 8), np.int8), np.zeros((1, 3, 1, 2), counts[4]), np.zeros((1, 3, 1, 1), counts[16])
     footprint = np.array([0, 1])  # the robot's cell and the next; a 1-cell move adds the next one
     t = kernels.Tables(
         *(state, zero, band, band, reach, zero, 8, ones, ones, ones * 10.0, ones * 0.0),
