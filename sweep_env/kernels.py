@@ -70,8 +70,10 @@ class Tables(NamedTuple):
     known: np.ndarray
     """(n, cells) int8: each env's sensed map (observations.EgoBatch.known); a dummy without maps."""
     blocks4: np.ndarray
-    """(n, 3, rows, columns) int8: the block counts at 4 px per cell (EgoBatch.blocks[4]); a dummy without."""
+    """(n, channels, rows, columns) int8: the block counts at 4 px per cell (EgoBatch.blocks[4]: 3 channels, 4 with
+    the frontier); a dummy without."""
     blocks16: np.ndarray
+    """The same at 16 px per cell, int16 (EgoBatch.blocks[16])."""
     runs: np.ndarray
     """(8, R, 2): per heading the front field's runs of row-contiguous cells (start offset, length): cell_runs."""
     nruns: np.ndarray

@@ -39,7 +39,7 @@ EGO_COUNTS = ("swept", "obstacle", "free")  # what the block counts hold (unknow
 COUNT_DTYPES = {4: np.dtype(np.int8), 16: np.dtype(np.int16)}
 """The block counts' integer type per scale: the smallest that holds s * s, signed for the frontier's changes of
 -1. At 4 px int8 halves the bytes a crop reads: the compiled crops 1.16-1.48x faster on an evicted cache (the
-stepping env's state), about equal on a warm one."""
+stepping env's state), 0.95-1.33x on a warm one."""
 FEATURES = ("front", "left", "right", "front_swept", "sin_heading", "cos_heading", "alpha")
 UNKNOWN, FREE, OBSTACLE = 0, 1, 2
 

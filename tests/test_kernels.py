@@ -90,8 +90,12 @@ def test_a_repeated_sensing_is_skipped_and_a_reset_forgets_it():
     fast.reset(seed=0)
     start = fast.ego_batch.sensed.copy()
     assert (start[:, :, 0] == fast.cell[:, None]).sum(axis=1).tolist() == [3, 3, 3]  # one sensing per sensor
+    sensed_free = (fast.ego_batch.known[0] == 1) & (fast.state[0] == 1)  # marked by the start's sensors alone
     fast.step(np.array([1, 1, 1]))  # turn left: three new directions
-    fast.step(np.array([2, 2, 2]))  # and back: the three first ones repeat, so nothing is marked
+    cell = np.flatnonzero(sensed_free)[0]
+    fast.ego_batch.known[0, cell] = 0  # forgotten by hand: only a sensing along the first directions marks it again
+    fast.step(np.array([2, 2, 2]))  # and back: the three first ones repeat, so they are skipped
+    assert fast.ego_batch.known[0, cell] == 0
     assert np.array_equal(fast.ego_batch.sensed[:, [0, 2, 6]], start[:, [0, 2, 6]])
     _same(_trajectory("numba", 120, **kw), _trajectory("numpy", 120, **kw))
 
