@@ -87,7 +87,10 @@ class PPOVectorConfig:
     threads: int = 1
     """torch threads while ``learn`` and ``act_batch`` run (the process's count is restored after them). One by
     default: the reproduction runs one trainer per core, and on a busy core torch's extra threads cost more
-    than they give (measured: 9x slower egocentric updates with 2 threads on 2 loaded cores)."""
+    than they give (measured: 9x slower egocentric updates with 2 threads on 2 loaded cores). A single trainer
+    on an idle 2-core machine may set 2 (the egocentric default CNN's rate 1.59x and 0.94x in two idle runs of
+    ``benchmarks/train_throughput.py``). The count is part of the training: with the scale-grouped CNN, runs on
+    1 and 2 threads gave equal weights after 4 096 steps and different weights after 8 192."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """SweepField-v0 keywords of the training envs (``obs_mode`` is set from the mode above)."""
 
