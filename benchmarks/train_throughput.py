@@ -3,8 +3,8 @@
 ``python benchmarks/train_throughput.py``: for each obs mode, env-steps/s of ``PPOVector.learn`` and where
 the time goes (env steps, rollout forward passes, GAE + updates), beside the machine's CartPole-v1 rate and
 the bare vector env's random-action rate at the same N (the ceiling the trainer approaches); egocentric maps
-with both CNNs (``PPOVectorConfig.cnn``) at one and two torch threads, and the candidate default of the rule
-"epochs" (the default CNN with 2 update epochs).
+with both CNNs (``PPOVectorConfig.cnn``) at one and two torch threads, and the design the rule "epochs" judged
+(the default CNN with 2 update epochs; it did not learn as well, docs/REPRODUCTION.md).
 """
 
 from __future__ import annotations
@@ -42,19 +42,17 @@ def main() -> None:
     print(f"{args.env_id}, PPOVector (defaults otherwise; egocentric at N = {args.num_envs[0]})\n")
     print("| obs_mode | N | cnn | torch threads | env steps | env-steps/s | env | forward | update | bare vector env |")
     print("| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
-    runs = [("features", n, "plain", 1, args.features_steps) for n in args.num_envs]
-    n0 = args.num_envs[0]
-    runs += [("egocentric", n0, cnn, t, args.egocentric_steps) for cnn in ("plain", "scales") for t in (1, 2)]
     default = PPOVectorConfig(obs_mode="egocentric")
-    default_cnn = default.encoder
-    # the candidate default of the rule "epochs" (ppo_vector_egocentric_2ep): the default CNN, 2 update epochs
-    candidate = 2 if default.update_epochs != 2 else None
-    if candidate:
-        runs += [("egocentric", n0, f"{default_cnn}, {candidate} epochs", t, args.egocentric_steps) for t in (1, 2)]
+    default_cnn, epochs = default.encoder, default.update_epochs
+    runs = [("features", n, "plain", epochs, 1, args.features_steps) for n in args.num_envs]
+    n0 = args.num_envs[0]
+    runs += [("egocentric", n0, c, epochs, t, args.egocentric_steps) for c in ("plain", "scales") for t in (1, 2)]
+    # the design of the rule "epochs" (ppo_vector_egocentric_2ep): the default CNN, 2 update epochs
+    if epochs != 2:
+        runs += [("egocentric", n0, default_cnn, 2, t, args.egocentric_steps) for t in (1, 2)]
     bare_rates: dict[tuple[str, int], float] = {}
-    for mode, n, cnn, threads, steps in runs:
-        epochs = {"update_epochs": candidate} if cnn.endswith(" epochs") else {}
-        cfg = PPOVectorConfig(obs_mode=mode, num_envs=n, cnn=cnn.split(",")[0], threads=threads, **epochs)
+    for mode, n, cnn, update_epochs, threads, steps in runs:
+        cfg = PPOVectorConfig(obs_mode=mode, num_envs=n, cnn=cnn, threads=threads, update_epochs=update_epochs)
         agent = PPOVector(cfg, seed=0, env_id=args.env_id)
         t0 = time.perf_counter()
         agent.learn(steps)
@@ -63,19 +61,22 @@ def main() -> None:
         if (mode, n) not in bare_rates:
             bare_rates[mode, n] = vector_rate(args.env_id, n, min(steps, 50_000), obs_mode=mode)
         print(
-            f"| {mode} | {n} | {_cnn_label(mode, cnn, default_cnn)} | {threads} | {agent.num_timesteps:,} "
+            f"| {mode} | {n} | {_cnn_label(mode, cnn, default_cnn, update_epochs != epochs, update_epochs)} "
+            f"| {threads} | {agent.num_timesteps:,} "
             f"| {agent.num_timesteps / wall:,.0f} | {tm.env / wall:.0%} | {tm.forward / wall:.0%} "
             f"| {tm.update / wall:.0%} | {bare_rates[mode, n]:,.0f} |"
         )
     print(
         f"\ntargets (issue 31): features >= 30 000 env-steps/s, egocentric >= 4 000 (the default: {default_cnn}, "
-        f"{default.update_epochs} update epochs)"
+        f"{epochs} update epochs)"
     )
 
 
-def _cnn_label(mode: str, cnn: str, default: str) -> str:
+def _cnn_label(mode: str, cnn: str, default: str, other_epochs: bool, epochs: int) -> str:
     if mode != "egocentric":
         return "-"
+    if other_epochs:
+        return f"{cnn}, {epochs} epochs"
     return f"{cnn} (default)" if cnn == default else cnn
 
 

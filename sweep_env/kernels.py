@@ -984,7 +984,7 @@ def ego_crops(t: Tables, envs: np.ndarray, cells: np.ndarray, headings: np.ndarr
 
     nch = 12 if t.has_frontier else 9
     out = np.empty((len(envs), nch, EGO_SIZE * EGO_SIZE), dtype=np.uint8)
-    _ego_crops(t, envs, cells, headings, crop_offsets(np.int16), out)  # int16: a heading's table fits L1
+    _ego_crops(t, envs, cells, headings, crop_offsets(), out)
     return out.reshape(len(envs), nch, EGO_SIZE, EGO_SIZE)
 
 

@@ -363,10 +363,10 @@ _DX = {s: np.stack([_OFFSETS[(s, h)][1] for h in range(8)]) for s in EGO_SCALES}
 
 
 @functools.cache
-def crop_offsets(dtype: type = np.int64) -> np.ndarray:
-    """(3 scales, 2, 8 headings, 36 * 36) ``dtype``: the crop cells' (dy, dx) per scale and heading, for the
-    compiled crops (``sweep_env.kernels.ego_crops``)."""
-    return np.stack([np.stack([_DY[s], _DX[s]]) for s in EGO_SCALES]).astype(dtype)
+def crop_offsets() -> np.ndarray:
+    """(3 scales, 2, 8 headings, 36 * 36) int16: the crop cells' (dy, dx) per scale and heading, for the
+    compiled crops (``sweep_env.kernels.ego_crops``; int16, so that one heading's table fits L1)."""
+    return np.stack([np.stack([_DY[s], _DX[s]]) for s in EGO_SCALES]).astype(np.int16)
 
 
 @functools.cache

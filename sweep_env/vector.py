@@ -275,16 +275,15 @@ class SweepFieldVectorEnv(VectorEnv):
         """(N, cells) int8: each env's swept map (0 outside the working area, 1 unswept, 2 swept). The fused
         noise-free step keeps only the bit planes (all it reads); the bytes are rebuilt from them when read."""
         if self._stale:
-            self._state[:] = self._state_from_planes(slice(None))
+            self._state[:] = self._state_from_planes()
             self._stale = False
         return self._state
 
-    def _state_from_planes(self, rows: Any) -> np.ndarray:
-        """Rows ``rows`` of the swept map from the bit planes: 1 where unswept, 2 where working and not unswept."""
-        planes = self.planes[rows]
+    def _state_from_planes(self) -> np.ndarray:
+        """The swept map from the bit planes: 1 where unswept, 2 where working and not unswept."""
         unswept, working = (
             np.unpackbits(
-                np.ascontiguousarray(planes[..., k]).view(np.uint8), axis=-1, count=self.ncells, bitorder="little"
+                np.ascontiguousarray(self.planes[..., k]).view(np.uint8), axis=-1, count=self.ncells, bitorder="little"
             )
             for k in (0, 1)
         )
