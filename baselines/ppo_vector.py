@@ -49,6 +49,11 @@ CNNS = ("auto", "scales", "plain")
 DEVICES = ("auto", "cpu", "cuda")
 FORMAT = "sweepfield-ppo-vector"
 VERSION = 1
+INIT_THREADS = 2
+"""torch threads the initial weights are drawn on. Orthogonal init's QR rounds differently on 1 and 2 threads
+(MKL), so the weights followed the process's count: a ``torch.set_num_threads(1)`` before (or an SB3 run earlier
+in the same worker) gave other weights. Fixed at the count this package's results were made with (torch's
+default on their 2-core machines)."""
 
 
 @dataclass(frozen=True)
@@ -79,6 +84,9 @@ class PPOVectorConfig:
     docs/REPRODUCTION.md). ``"plain"``: two 3x3 stride-2 convolutions over all 9 channels (CleanRL's Atari
     encoder made small; the default before 0.5). :attr:`encoder` is the network ``"auto"`` stands for; a saved
     model records that, so a later default does not change it."""
+    scale_channels: int = 16
+    """The channels of the scale-grouped CNN's second convolution (``cnn="scales"``), per scale: the merge layer
+    takes 3 x 16 x this many inputs. 16 by default; the rule "narrow" judges 8 (``ppo_vector_egocentric_narrow``)."""
     device: str = "cpu"
     """Where the network runs: ``"cpu"`` (default), ``"auto"`` (CUDA where present, else the CPU) or ``"cuda"``
     (an error without it). Rollout buffers, GAE and the sampling generator stay on the CPU. Bit-identical
@@ -109,9 +117,14 @@ class PPOVectorConfig:
         check_real("max_grad_norm", self.max_grad_norm, 0.0, 1e6, lo_open=True)
         check_int("hidden", self.hidden, 1, 4096)
         check_choice("cnn", self.cnn, CNNS)
+        check_int("scale_channels", self.scale_channels, 1, 256)
         check_choice("device", self.device, DEVICES)
         if self.cnn == "scales" and self.obs_mode != "egocentric":
             raise ValueError(f"cnn={self.cnn!r} encodes the egocentric maps: it needs obs_mode='egocentric'")
+        if self.scale_channels != 16 and self.encoder != "scales":
+            raise ValueError(
+                f"scale_channels sizes the scale-grouped CNN: it needs cnn='scales' (got {self.encoder!r})"
+            )
         if self.device == "cuda" and not torch.cuda.is_available():
             raise ValueError("device='cuda' but torch finds no CUDA device here; use device='auto' or 'cpu'")
         check_int("threads", self.threads, 1, 1024)
@@ -163,11 +176,11 @@ def _layer(layer: nn.Module, std: float = float(np.sqrt(2)), bias: float = 0.0) 
 class ActorCritic(nn.Module):
     """An encoder of the observation, then an actor MLP (3 logits) and a critic MLP (one value)."""
 
-    def __init__(self, obs_space: gym.Space, hidden: int = 64, cnn: str = "scales") -> None:
+    def __init__(self, obs_space: gym.Space, hidden: int = 64, cnn: str = "scales", scale_channels: int = 16) -> None:
         super().__init__()
         if isinstance(obs_space, gym.spaces.Dict):  # egocentric: maps (C, H, W) uint8 and the features
             c, h, w = obs_space["maps"].shape
-            self.cnn = ScaleEncoder(c, h, w) if cnn == "scales" else _plain_encoder(c, h, w)
+            self.cnn = ScaleEncoder(c, h, w, scale_channels) if cnn == "scales" else _plain_encoder(c, h, w)
             width = 128 + obs_space["features"].shape[0]
         else:
             self.cnn = None
@@ -226,9 +239,10 @@ def _plain_encoder(c: int, h: int, w: int) -> nn.Sequential:
 
 class ScaleEncoder(nn.Module):
     """``cnn="scales"``: the maps as one image per scale (its swept, obstacle and unknown channels), all scales
-    through one small CNN as a batch, then merged by a linear layer into 128 units."""
+    through one small CNN as a batch (``channels`` in its second convolution), then merged by a linear layer into
+    128 units."""
 
-    def __init__(self, c: int, h: int, w: int) -> None:
+    def __init__(self, c: int, h: int, w: int, channels: int = 16) -> None:
         super().__init__()
         self.scales = len(EGO_SCALES)
         if c % self.scales:
@@ -237,7 +251,7 @@ class ScaleEncoder(nn.Module):
         self.conv = nn.Sequential(
             _layer(nn.Conv2d(self.per, 8, 4, stride=4)),
             nn.ReLU(),
-            _layer(nn.Conv2d(8, 16, 3, stride=2)),
+            _layer(nn.Conv2d(8, channels, 3, stride=2)),
             nn.ReLU(),
         )
         with torch.no_grad():
@@ -320,9 +334,10 @@ class PPOVector:
         self.deterministic = deterministic
         self.progress = progress
         self.envs = gym.make_vec(env_id, num_envs=cfg.num_envs, **cfg.env())
-        with torch.random.fork_rng(devices=[]):  # the initial weights, without touching the global RNG
+        # The initial weights, without touching the global RNG, on INIT_THREADS whatever the process's count.
+        with torch.random.fork_rng(devices=[]), _threads(INIT_THREADS):
             torch.manual_seed(seed)
-            self.net = ActorCritic(self.envs.single_observation_space, cfg.hidden, cfg.encoder)
+            self.net = ActorCritic(self.envs.single_observation_space, cfg.hidden, cfg.encoder, cfg.scale_channels)
         self.device = torch.device("cuda" if cfg.device == "cuda" or (cfg.device == "auto" and _cuda()) else "cpu")
         self.net.to(self.device)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.learning_rate, eps=1e-5)

@@ -188,7 +188,24 @@ def resolve(backend: str) -> bool:
             raise RuntimeError(f"backend='numba': {message}; use backend='numpy'")
         warnings.warn(f"{message}; the vector env takes the NumPy path", RuntimeWarning, stacklevel=3)
         return False
+    _launch_pool()
     return True
+
+
+@functools.cache
+def _launch_pool() -> None:
+    """Start numba's thread pool, leaving torch's thread count as it was.
+
+    numba's OpenMP layer binds to the OpenMP runtime torch loaded before it, and the pool's launch sets that
+    runtime's thread count to numba's: a process that had called ``torch.set_num_threads(1)`` found torch on
+    one thread per core after its first env step (and a trainer built then, other initial weights: QR's rounding
+    depends on the count). Called before any parallel kernel can run: by :func:`resolve` and the thread setters.
+    """
+    torch = sys.modules.get("torch")
+    before = torch.get_num_threads() if torch is not None else None
+    numba.get_num_threads()  # launches the pool
+    if before is not None and torch.get_num_threads() != before:
+        torch.set_num_threads(before)
 
 
 @functools.cache
@@ -990,7 +1007,10 @@ def ego_crops(t: Tables, envs: np.ndarray, cells: np.ndarray, headings: np.ndarr
 
 def threads() -> int:
     """The threads the parallel kernels use (numba's; 1 without numba)."""
-    return numba.get_num_threads() if numba is not None else 1
+    if numba is None:
+        return 1
+    _launch_pool()
+    return numba.get_num_threads()
 
 
 def max_threads() -> int:
@@ -1003,4 +1023,5 @@ def set_threads(n: int) -> None:
     """Run the parallel kernels on ``n`` threads (1 to :func:`max_threads`) from now on, in the calling thread."""
     check_int("n", n, 1, max_threads())
     if numba is not None:
+        _launch_pool()
         numba.set_num_threads(n)

@@ -243,3 +243,24 @@ def test_the_compiled_noise_is_the_scalar_noise():
     seeds, steps = rng.integers(0, 2**63, size=300).astype(np.uint64), rng.integers(0, 10**9, size=300)
     for a, b in zip(kernels.deviates(seeds, steps), noise.deviates(seeds, steps), strict=True):
         assert np.array_equal(a, b)
+
+
+@needs_numba
+def test_the_first_env_step_leaves_torch_on_the_threads_it_was_set_to():
+    # numba's OpenMP pool binds to the runtime torch loaded first, and its launch set that runtime to one thread
+    # per core: torch.set_num_threads(1) was undone by the first step (in a fresh process: the pool launches once).
+    pytest.importorskip("torch")
+    if kernels.max_threads() < 2:
+        pytest.skip("one core: the launch's count and torch's are the same")
+    import subprocess
+    import sys
+
+    code = (
+        "import torch; torch.set_num_threads(1); torch.ones(4).sum(); assert torch.get_num_threads() == 1\n"
+        "import numpy as np, gymnasium as gym, sweep_env\n"
+        "envs = gym.make_vec('SweepField-Small-v0', num_envs=2, obs_mode='egocentric')\n"
+        "envs.reset(seed=0); envs.step(np.zeros(2, dtype=np.int64))\n"
+        "print(torch.get_num_threads())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["1"]

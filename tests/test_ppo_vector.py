@@ -154,6 +154,23 @@ def test_it_refuses_same_step_autoreset_and_leaves_the_process_torch_state_alone
     torch.set_num_threads(threads)
 
 
+def test_the_initial_weights_do_not_follow_the_process_thread_count():
+    # Orthogonal init's QR rounds differently on 1 and 2 threads: weights drawn on the process's count changed
+    # with a torch.set_num_threads(1) before the trainer (or an SB3 run earlier in the same worker).
+    import torch
+
+    threads = torch.get_num_threads()
+    cfg = PPOVectorConfig(obs_mode="egocentric", num_envs=1)
+    weights = []
+    for n in (1, 2):
+        torch.set_num_threads(n)
+        agent = PPOVector(cfg, seed=7, env_id="SweepField-Small-v0")
+        weights.append(torch.cat([p.detach().flatten() for p in agent.net.parameters()]))
+        assert torch.get_num_threads() == n  # and the count is left as it was
+    torch.set_num_threads(threads)
+    assert torch.equal(*weights)
+
+
 def test_resume_is_reproducible_and_draws_fresh_envs(tmp_path):
     """What docs say resume means: the weights, optimizer and step count go on; the envs and the generator are
     seeded from (seed, steps trained), so two resumes agree bit for bit and neither replays the first segment."""
@@ -237,3 +254,18 @@ def test_it_trains_and_acts_on_cuda(tmp_path):
     agent.save(tmp_path / "m.pt")
     cpu = PPOVector.load(tmp_path / "m.pt", device="cpu")
     assert next(cpu.net.parameters()).device.type == "cpu" and cpu.num_timesteps == 16
+
+
+def test_scale_channels_size_the_second_convolution_and_are_saved(tmp_path):
+    narrow = PPOVectorConfig(obs_mode="egocentric", num_envs=2, num_steps=8, env_kwargs=TINY, scale_channels=8)
+    agent = PPOVector(narrow)
+    conv, merge = agent.net.cnn.conv[2], agent.net.cnn.merge[0]
+    per_scale = conv(torch.zeros(1, 8, 9, 9)).numel()  # 8 channels over the 4 x 4 positions of a 36-cell map
+    assert conv.out_channels == 8 and per_scale == 8 * 4 * 4 and merge.in_features == 3 * per_scale
+    assert PPOVector(dataclasses.replace(narrow, scale_channels=16)).net.cnn.merge[0].in_features == 3 * 16 * 16
+    agent.save(tmp_path / "n.pt")
+    assert PPOVector.load(tmp_path / "n.pt").net.cnn.conv[2].out_channels == 8
+    with pytest.raises(ValueError, match=r"scale_channels must be an integer \[1, 256\]"):
+        dataclasses.replace(narrow, scale_channels=0)
+    with pytest.raises(ValueError, match="scale_channels sizes the scale-grouped CNN: it needs cnn='scales'"):
+        dataclasses.replace(narrow, cnn="plain")

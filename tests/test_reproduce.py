@@ -384,12 +384,15 @@ def test_killed_run_leaves_no_partial_file(tmp_path):
     assert len(res) == len(specs) and not list(Path(folder).glob(".tmp-*"))
 
 
-def test_the_default_rules_pair_egocentric_ppos_on_different_networks_or_epochs():
+def test_the_default_rules_pair_egocentric_ppos_that_differ_in_one_setting():
     from baselines.experiments.report import candidate_rule
 
     assert candidate_rule("ppo_vector_egocentric_plain", "ppo_vector_egocentric") == "cnn"  # plain against scales
     assert candidate_rule("ppo_vector_egocentric", "ppo_vector_egocentric_2ep") == "epochs"  # 4 against 2 epochs
-    assert candidate_rule("ppo_vector_egocentric_plain", "ppo_vector_egocentric_2ep") == "cnn"
+    assert candidate_rule("ppo_vector_egocentric", "ppo_vector_egocentric_narrow") == "narrow"  # 16 against 8
+    # two settings apart: no one rule judges that pair (the report pairs each candidate with the default instead)
+    assert candidate_rule("ppo_vector_egocentric_plain", "ppo_vector_egocentric_2ep") is None
+    assert candidate_rule("ppo_vector_egocentric_2ep", "ppo_vector_egocentric_narrow") is None
     assert candidate_rule("ppo_vector_egocentric", "ppo_vector_egocentric") is None  # the same learner
     assert candidate_rule("ppo_vector", "ppo_vector_egocentric") is None  # the features PPO has no CNN
 
@@ -402,7 +405,7 @@ def test_deep_budget_section_scores_trials_and_applies_the_default_rules_once_al
         eps = [{"steps": s, "ret": 0.0, "terminated": True, "coverage": 0.8} for s in steps]
         return TrialRecord("x", 0, 0, 0, eps, budget_steps=sum(steps), seconds=1.0)
 
-    plain, scales, two = FULL.deep_long_agents
+    plain, scales, two, narrow = FULL.deep_long_agents
     found = {deep_spec(FULL, plain, t, 10.0).key: rec([1000 + 10 * t] * 120) for t in range(3)}
     found |= {deep_spec(FULL, scales, t, 10.0).key: rec([900 + 10 * t] * 120) for t in range(2)}
     found[deep_spec(FULL, scales, 0, 1.0).key] = rec([])  # a trial that finished no episode has no score
@@ -425,3 +428,9 @@ def test_deep_budget_section_scores_trials_and_applies_the_default_rules_once_al
     md, ctx = report(found)
     assert f"**{two} does not learn as well as {scales}**: 1.110 [1.095, 1.125]" in md
     assert any(f.startswith("**Egocentric PPO's update epochs**") for f in ctx.findings)
+    # the narrower CNN is judged against the default too (one setting apart), not against the 2-epoch candidate
+    assert f"The rule 'narrow' ({narrow} against {scales}) waits for its trials: 0 and 3 of 3 trials scored" in md
+    found |= {deep_spec(FULL, narrow, t, 10.0).key: rec([895 + 10 * t] * 120) for t in range(3)}
+    md, ctx = report(found)
+    assert f"**{narrow} learns at least as well as {scales}**" in md
+    assert any(f.startswith("**Egocentric CNN's width**") for f in ctx.findings)

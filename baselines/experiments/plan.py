@@ -117,11 +117,12 @@ class Plan:
     """SB3 budget per trial; None: the steps of the LCRS (theta = 100 %) run of the same trial."""
     deep_long_agents: tuple[str, ...] = (
         *("ppo_vector_egocentric_plain", "ppo_vector_egocentric", "ppo_vector_egocentric_2ep"),
+        "ppo_vector_egocentric_narrow",
     )
     """Deep learners that also train on ``deep_long_factors`` times the LCRS run's steps, ``deep_long_trials``
     trials: does a deep learner catch up with more experience than LCRS had? The report applies the verdict rules
-    "cnn" and "epochs" to each later egocentric agent against the nearest earlier one it is a candidate against
-    (another CNN; the same CNN, other update epochs)."""
+    "cnn", "epochs" and "narrow" to each later egocentric agent against the nearest earlier one it is a candidate
+    against (one setting apart: another CNN, other update epochs, other channels)."""
     deep_long_factors: tuple[float, ...] = (1.0, 10.0)
     deep_long_trials: int = 3
     env_kwargs: dict[str, Any] = field(default_factory=lambda: {"max_episode_steps": 30_000})

@@ -162,6 +162,15 @@ REGISTRY: dict[str, AgentEntry] = {
             "candidate default for the trainer's speed (issue 31, the rule 'epochs')",
             config={"update_epochs": 2},
         ),
+        AgentEntry(
+            "ppo_vector_egocentric_narrow",
+            "vector",
+            "egocentric",
+            "CleanRL-style PPO on the vector env, obs_mode='egocentric', the scale-grouped CNN's second convolution "
+            "at 8 channels per scale (scale_channels=8): the candidate default for the trainer's speed (issue 31, "
+            "the rule 'narrow')",
+            config={"scale_channels": 8},
+        ),
     )
 }
 

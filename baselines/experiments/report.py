@@ -493,17 +493,18 @@ def experiment3(ctx: Context) -> list[str]:
 
 def candidate_rule(base: str, other: str) -> str | None:
     """The verdict rule that judges ``other`` as a candidate default against ``base`` (both egocentric PPOVector
-    agents): "cnn" if their CNNs differ (``AgentEntry.config``'s ``cnn``, else ``PPOVectorConfig``'s default),
-    "epochs" if the CNN is the same and the update epochs differ; None otherwise."""
+    agents), when exactly one setting tells them apart (``AgentEntry.config``, else ``PPOVectorConfig``'s
+    defaults): "cnn" for the CNN, "narrow" for the scale-grouped CNN's channels, "epochs" for the update epochs;
+    None otherwise."""
     from baselines.ppo_vector import PPOVectorConfig
 
     a, b = REGISTRY[base], REGISTRY[other]
     if not all(e.kind == "vector" and e.target == "egocentric" for e in (a, b)):
         return None
     cfg = [PPOVectorConfig(obs_mode="egocentric", **e.config) for e in (a, b)]
-    if cfg[0].encoder != cfg[1].encoder:
-        return "cnn"
-    return "epochs" if cfg[0].update_epochs != cfg[1].update_epochs else None
+    settings = {"cnn": "encoder", "narrow": "scale_channels", "epochs": "update_epochs"}
+    differ = [rule for rule, name in settings.items() if getattr(cfg[0], name) != getattr(cfg[1], name)]
+    return differ[0] if len(differ) == 1 else None
 
 
 def deep_budget(ctx: Context) -> list[str]:
@@ -573,8 +574,9 @@ def deep_budget(ctx: Context) -> list[str]:
                 f"100 training episodes against LCRS's {ref:.0f} over its last 100 (ratio {last / ref:.2f}, "
                 f"{len(recs)} trial{'s' if len(recs) != 1 else ''})."
             )
-    # The rules "cnn" and "epochs": each later egocentric PPOVector against the nearest earlier deep_long agent it
-    # is a candidate against (the default before it), at the top factor, once both have a score on every trial.
+    # The rules "cnn", "epochs" and "narrow": each later egocentric PPOVector against the nearest earlier deep_long
+    # agent it is a candidate against (the default before it), at the top factor, once both have a score on every
+    # trial.
     agents = plan.deep_long_agents
     for i, other in enumerate(agents):
         pair = next(((b, r) for b in reversed(agents[:i]) if (r := candidate_rule(b, other))), None)

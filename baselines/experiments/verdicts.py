@@ -23,7 +23,7 @@ SPEARMAN_FALL = -0.7
 FIG5_BAND = (0.85, 1.15)
 """Fig. 5: "almost equal to 1" is a ratio within this band."""
 AS_WELL_TOLERANCE = 1.05
-"""The rules "cnn" and "epochs": "at least as well" allows a ratio of steps up to this."""
+"""The rules "cnn", "epochs" and "narrow": "at least as well" allows a ratio of steps up to this."""
 
 RULES: dict[str, str] = {
     "Fig. 4": (
@@ -66,6 +66,11 @@ RULES: dict[str, str] = {
         "whether the egocentric PPOVector trains 2 update epochs per rollout instead of CleanRL's 4 (issue 31: the "
         "trainer's env-steps/s; stated before its runs): the candidate replaces the default if it learns at least "
         "as well on the 10 x run, scored, compared and judged as in the rule 'cnn'."
+    ),
+    "narrow": (
+        "whether the egocentric PPOVector's scale-grouped CNN has 8 channels per scale in its second convolution "
+        "instead of 16 (issue 31: the trainer's env-steps/s; stated before its runs): the candidate replaces the "
+        "default if it learns at least as well on the 10 x run, scored, compared and judged as in the rule 'cnn'."
     ),
 }
 """Each claim's rule in one paragraph: docs/paper-notes.md prints them (docs/generated/verdict_rules.md)."""
@@ -220,12 +225,16 @@ def gap_closes(what: str, gaps: Mapping[int | None, tuple[float, float, float]])
     return Verdict(what, "where does the test/train gap close?", outcome, "test / train IQM ratio [95 % CI]", figures)
 
 
-LEARNS_AS_WELL = {"cnn": "Egocentric CNN", "epochs": "Egocentric PPO's update epochs"}
+LEARNS_AS_WELL = {
+    "cnn": "Egocentric CNN",
+    "epochs": "Egocentric PPO's update epochs",
+    "narrow": "Egocentric CNN's width",
+}
 """The rules that judge a candidate default of the egocentric PPO on the 10 x run, and what each decides."""
 
 
 def learns_as_well(rule: str, candidate: str, default: str, cand: Sequence[float], base: Sequence[float]) -> Verdict:
-    """The rules "cnn" and "epochs" (:data:`RULES`): per-trial scores of the candidate and the default."""
+    """The rules "cnn", "epochs" and "narrow" (:data:`RULES`): per-trial scores of the candidate and the default."""
     r, lo, hi = stats.ratio_of_iqms(np.asarray(cand, dtype=float), np.asarray(base, dtype=float))
     ok = r <= AS_WELL_TOLERANCE and lo <= 1.0
     outcome = f"{candidate} {'learns at least' if ok else 'does not learn'} as well as {default}"
