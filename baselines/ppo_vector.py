@@ -98,7 +98,9 @@ class PPOVectorConfig:
     than they give (measured: 9x slower egocentric updates with 2 threads on 2 loaded cores). A single trainer
     on an idle 2-core machine may set 2 (the egocentric default CNN's rate 1.59x and 0.94x in two idle runs of
     ``benchmarks/train_throughput.py``). The count is part of the training: with the scale-grouped CNN, runs on
-    1 and 2 threads gave equal weights after 4 096 steps and different weights after 8 192."""
+    1 and 2 threads gave equal weights after 4 096 steps and different weights after 8 192 (oneDNN's reduction
+    for the first convolution's weight gradient, and MKL's products at some batch sizes, 5 and 7 rows among them,
+    round differently on two threads). The initial weights do not depend on it (:data:`INIT_THREADS`)."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """SweepField-v0 keywords of the training envs (``obs_mode`` is set from the mode above)."""
 
@@ -316,8 +318,8 @@ class PPOVector:
     for ever in a fixed field. Same seed, same config: the same training, bit for bit, on one thread.
 
     The process's torch state is left as it was: the initial weights come from a forked RNG seeded with
-    ``seed``, the sampling and shuffling from the agent's own generator, and the thread count is set to
-    ``config.threads`` only while ``learn`` and ``act_batch`` run.
+    ``seed`` (on :data:`INIT_THREADS` threads), the sampling and shuffling from the agent's own generator, and
+    the thread count is set to ``config.threads`` only while ``learn`` and ``act_batch`` run.
     """
 
     def __init__(

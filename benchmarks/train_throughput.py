@@ -3,8 +3,9 @@
 ``python benchmarks/train_throughput.py``: for each obs mode, env-steps/s of ``PPOVector.learn`` and where
 the time goes (env steps, rollout forward passes, GAE + updates), beside the machine's CartPole-v1 rate and
 the bare vector env's random-action rate at the same N (the ceiling the trainer approaches); egocentric maps
-with both CNNs (``PPOVectorConfig.cnn``) at one and two torch threads, and the design the rule "epochs" judged
-(the default CNN with 2 update epochs; it did not learn as well, docs/REPRODUCTION.md).
+with both CNNs (``PPOVectorConfig.cnn``) at one and two torch threads, and the designs of the rules "epochs" (the
+default CNN with 2 update epochs; it did not learn as well, docs/REPRODUCTION.md) and "narrow" (8 channels per
+scale in the second convolution, ``scale_channels=8``).
 """
 
 from __future__ import annotations
@@ -44,15 +45,23 @@ def main() -> None:
     print("| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     default = PPOVectorConfig(obs_mode="egocentric")
     default_cnn, epochs = default.encoder, default.update_epochs
-    runs = [("features", n, "plain", epochs, 1, args.features_steps) for n in args.num_envs]
+    # (obs mode, N, label, config fields, env steps): the features at each N, the egocentric CNNs, then the designs
+    # of the rules "epochs" (2 update epochs: it did not learn as well) and "narrow" (8 channels per scale)
+    runs: list[tuple[str, int, str, dict, int]] = [("features", n, "-", {}, args.features_steps) for n in args.num_envs]
     n0 = args.num_envs[0]
-    runs += [("egocentric", n0, c, epochs, t, args.egocentric_steps) for c in ("plain", "scales") for t in (1, 2)]
-    # the design of the rule "epochs" (ppo_vector_egocentric_2ep): the default CNN, 2 update epochs
-    if epochs != 2:
-        runs += [("egocentric", n0, default_cnn, 2, t, args.egocentric_steps) for t in (1, 2)]
+    designs = [("plain", {"cnn": "plain"}), (f"{default_cnn} (default)", {})]
+    designs += [
+        (f"{default_cnn}, 2 epochs", {"update_epochs": 2}),
+        (f"{default_cnn}, 8 channels", {"scale_channels": 8}),
+    ]
+    runs += [
+        ("egocentric", n0, label, {**fields, "threads": t}, args.egocentric_steps)
+        for label, fields in designs
+        for t in (1, 2)
+    ]
     bare_rates: dict[tuple[str, int], float] = {}
-    for mode, n, cnn, update_epochs, threads, steps in runs:
-        cfg = PPOVectorConfig(obs_mode=mode, num_envs=n, cnn=cnn, threads=threads, update_epochs=update_epochs)
+    for mode, n, label, fields, steps in runs:
+        cfg = PPOVectorConfig(obs_mode=mode, num_envs=n, **fields)
         agent = PPOVector(cfg, seed=0, env_id=args.env_id)
         t0 = time.perf_counter()
         agent.learn(steps)
@@ -61,23 +70,14 @@ def main() -> None:
         if (mode, n) not in bare_rates:
             bare_rates[mode, n] = vector_rate(args.env_id, n, min(steps, 50_000), obs_mode=mode)
         print(
-            f"| {mode} | {n} | {_cnn_label(mode, cnn, default_cnn, update_epochs != epochs, update_epochs)} "
-            f"| {threads} | {agent.num_timesteps:,} "
+            f"| {mode} | {n} | {label} | {cfg.threads} | {agent.num_timesteps:,} "
             f"| {agent.num_timesteps / wall:,.0f} | {tm.env / wall:.0%} | {tm.forward / wall:.0%} "
             f"| {tm.update / wall:.0%} | {bare_rates[mode, n]:,.0f} |"
         )
     print(
         f"\ntargets (issue 31): features >= 30 000 env-steps/s, egocentric >= 4 000 (the default: {default_cnn}, "
-        f"{epochs} update epochs)"
+        f"{epochs} update epochs, {default.scale_channels} channels per scale, {default.threads} torch thread)"
     )
-
-
-def _cnn_label(mode: str, cnn: str, default: str, other_epochs: bool, epochs: int) -> str:
-    if mode != "egocentric":
-        return "-"
-    if other_epochs:
-        return f"{cnn}, {epochs} epochs"
-    return f"{cnn} (default)" if cnn == default else cnn
 
 
 if __name__ == "__main__":
