@@ -49,11 +49,13 @@ CNNS = ("auto", "scales", "plain")
 DEVICES = ("auto", "cpu", "cuda")
 FORMAT = "sweepfield-ppo-vector"
 VERSION = 1
+SCALE_CHANNELS = 16
+"""The scale-grouped CNN's second convolution's channels per scale by default (``PPOVectorConfig.scale_channels``)."""
 INIT_THREADS = 2
 """torch threads the initial weights are drawn on. Orthogonal init's QR rounds differently on 1 and 2 threads
 (MKL), so the weights followed the process's count: a ``torch.set_num_threads(1)`` before (or an SB3 run earlier
 in the same worker) gave other weights. Fixed at the count this package's results were made with (torch's
-default on their 2-core machines)."""
+default on their 2-core machines); the weights are still those of one CPU kind and MKL build."""
 
 
 @dataclass(frozen=True)
@@ -84,7 +86,7 @@ class PPOVectorConfig:
     docs/REPRODUCTION.md). ``"plain"``: two 3x3 stride-2 convolutions over all 9 channels (CleanRL's Atari
     encoder made small; the default before 0.5). :attr:`encoder` is the network ``"auto"`` stands for; a saved
     model records that, so a later default does not change it."""
-    scale_channels: int = 16
+    scale_channels: int = SCALE_CHANNELS
     """The channels of the scale-grouped CNN's second convolution (``cnn="scales"``), per scale: the merge layer
     takes 3 x 16 x this many inputs. 16 by default; the rule "narrow" judges 8 (``ppo_vector_egocentric_narrow``)."""
     device: str = "cpu"
@@ -123,9 +125,10 @@ class PPOVectorConfig:
         check_choice("device", self.device, DEVICES)
         if self.cnn == "scales" and self.obs_mode != "egocentric":
             raise ValueError(f"cnn={self.cnn!r} encodes the egocentric maps: it needs obs_mode='egocentric'")
-        if self.scale_channels != 16 and self.encoder != "scales":
+        if self.scale_channels != SCALE_CHANNELS and self.encoder != "scales":
             raise ValueError(
-                f"scale_channels sizes the scale-grouped CNN: it needs cnn='scales' (got {self.encoder!r})"
+                f"scale_channels={self.scale_channels} sizes the scale-grouped CNN: it needs obs_mode='egocentric' "
+                f"with cnn 'auto' or 'scales' (here obs_mode={self.obs_mode!r}, cnn={self.cnn!r})"
             )
         if self.device == "cuda" and not torch.cuda.is_available():
             raise ValueError("device='cuda' but torch finds no CUDA device here; use device='auto' or 'cpu'")
@@ -178,7 +181,9 @@ def _layer(layer: nn.Module, std: float = float(np.sqrt(2)), bias: float = 0.0) 
 class ActorCritic(nn.Module):
     """An encoder of the observation, then an actor MLP (3 logits) and a critic MLP (one value)."""
 
-    def __init__(self, obs_space: gym.Space, hidden: int = 64, cnn: str = "scales", scale_channels: int = 16) -> None:
+    def __init__(
+        self, obs_space: gym.Space, hidden: int = 64, cnn: str = "scales", scale_channels: int = SCALE_CHANNELS
+    ) -> None:
         super().__init__()
         if isinstance(obs_space, gym.spaces.Dict):  # egocentric: maps (C, H, W) uint8 and the features
             c, h, w = obs_space["maps"].shape
@@ -244,7 +249,7 @@ class ScaleEncoder(nn.Module):
     through one small CNN as a batch (``channels`` in its second convolution), then merged by a linear layer into
     128 units."""
 
-    def __init__(self, c: int, h: int, w: int, channels: int = 16) -> None:
+    def __init__(self, c: int, h: int, w: int, channels: int = SCALE_CHANNELS) -> None:
         super().__init__()
         self.scales = len(EGO_SCALES)
         if c % self.scales:

@@ -11,7 +11,9 @@ scale in the second convolution, ``scale_channels=8``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -41,23 +43,25 @@ def main() -> None:
     args = p.parse_args()
     print(f"CartPole-v1 (single env, random actions): {cartpole_rate():,.0f} steps/s")
     print(f"{args.env_id}, PPOVector (defaults otherwise; egocentric at N = {args.num_envs[0]})\n")
-    print("| obs_mode | N | cnn | torch threads | env steps | env-steps/s | env | forward | update | bare vector env |")
+    print("| obs_mode | N | network | threads | env steps | env-steps/s | env | forward | update | bare vector env |")
     print("| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     default = PPOVectorConfig(obs_mode="egocentric")
-    default_cnn, epochs = default.encoder, default.update_epochs
-    # (obs mode, N, label, config fields, env steps): the features at each N, the egocentric CNNs, then the designs
-    # of the rules "epochs" (2 update epochs: it did not learn as well) and "narrow" (8 channels per scale)
-    runs: list[tuple[str, int, str, dict, int]] = [("features", n, "-", {}, args.features_steps) for n in args.num_envs]
-    n0 = args.num_envs[0]
-    designs = [("plain", {"cnn": "plain"}), (f"{default_cnn} (default)", {})]
-    designs += [
-        (f"{default_cnn}, 2 epochs", {"update_epochs": 2}),
-        (f"{default_cnn}, 8 channels", {"scale_channels": 8}),
+    # (obs mode, N, label, config fields, env steps): the features at each N, then the egocentric networks: both
+    # CNNs, and the designs of the rules "epochs" (2 update epochs: it did not learn as well) and "narrow"
+    designs: list[tuple[str, dict[str, Any]]] = [
+        ("plain", {"cnn": "plain"}),
+        ("scales", {"cnn": "scales"}),
+        ("scales, 2 epochs", {"cnn": "scales", "update_epochs": 2}),
+        ("scales, 8 channels", {"cnn": "scales", "scale_channels": 8}),
     ]
-    runs += [
-        ("egocentric", n0, label, {**fields, "threads": t}, args.egocentric_steps)
-        for label, fields in designs
-        for t in (1, 2)
+    n0 = args.num_envs[0]
+    runs: list[tuple[str, int, str, dict[str, Any], int]] = [
+        *(("features", n, "-", {}, args.features_steps) for n in args.num_envs),
+        *(
+            ("egocentric", n0, _label(label, fields, default), {**fields, "threads": t}, args.egocentric_steps)
+            for label, fields in designs
+            for t in (1, 2)
+        ),
     ]
     bare_rates: dict[tuple[str, int], float] = {}
     for mode, n, label, fields, steps in runs:
@@ -75,9 +79,17 @@ def main() -> None:
             f"| {tm.update / wall:.0%} | {bare_rates[mode, n]:,.0f} |"
         )
     print(
-        f"\ntargets (issue 31): features >= 30 000 env-steps/s, egocentric >= 4 000 (the default: {default_cnn}, "
-        f"{epochs} update epochs, {default.scale_channels} channels per scale, {default.threads} torch thread)"
+        f"\ntargets (issue 31): features >= 30 000 env-steps/s, egocentric >= 4 000 (the default: {default.encoder}, "
+        f"{default.update_epochs} update epochs, {default.scale_channels} channels per scale, torch threads "
+        f"{default.threads})"
     )
+
+
+def _label(label: str, fields: dict[str, Any], default: PPOVectorConfig) -> str:
+    """``label``, marked when ``fields`` make the egocentric default (``cnn`` compared as the network it means)."""
+    cfg = dataclasses.replace(default, **fields)
+    same = {**dataclasses.asdict(cfg), "cnn": cfg.encoder} == {**dataclasses.asdict(default), "cnn": default.encoder}
+    return f"{label} (default)" if same else label
 
 
 if __name__ == "__main__":

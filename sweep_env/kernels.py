@@ -188,7 +188,6 @@ def resolve(backend: str) -> bool:
             raise RuntimeError(f"backend='numba': {message}; use backend='numpy'")
         warnings.warn(f"{message}; the vector env takes the NumPy path", RuntimeWarning, stacklevel=3)
         return False
-    _launch_pool()
     return True
 
 
@@ -198,8 +197,9 @@ def _launch_pool() -> None:
 
     numba's OpenMP layer binds to the OpenMP runtime torch loaded before it, and the pool's launch sets that
     runtime's thread count to numba's: a process that had called ``torch.set_num_threads(1)`` found torch on
-    one thread per core after its first env step (and a trainer built then, other initial weights: QR's rounding
-    depends on the count). Called before any parallel kernel can run: by :func:`resolve` and the thread setters.
+    one thread per core after its first egocentric step. Called by the parallel kernels' wrappers and the thread
+    functions, not earlier: a process whose pool has launched cannot fork a child that runs a parallel kernel
+    (GNU OpenMP), so a process that never needs the pool keeps that freedom.
     """
     torch = sys.modules.get("torch")
     before = torch.get_num_threads() if torch is not None else None
@@ -988,6 +988,7 @@ def ego_sense(
 
     bands, upto, depth, dstep, dx, dy = band_tables(body)
     margin = body.radius if band_model else 0
+    _launch_pool()
     _ego_sense(
         *(t, envs, cells, headings, steps.astype(np.int64), SENSOR_DIRS, bands, upto, depth, dstep, dx, dy),
         *(band_model, margin, blocked, sensed),
@@ -1001,6 +1002,7 @@ def ego_crops(t: Tables, envs: np.ndarray, cells: np.ndarray, headings: np.ndarr
 
     nch = 12 if t.has_frontier else 9
     out = np.empty((len(envs), nch, EGO_SIZE * EGO_SIZE), dtype=np.uint8)
+    _launch_pool()
     _ego_crops(t, envs, cells, headings, crop_offsets(), out)
     return out.reshape(len(envs), nch, EGO_SIZE, EGO_SIZE)
 

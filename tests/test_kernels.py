@@ -246,9 +246,11 @@ def test_the_compiled_noise_is_the_scalar_noise():
 
 
 @needs_numba
-def test_the_first_env_step_leaves_torch_on_the_threads_it_was_set_to():
+def test_the_first_env_step_leaves_torch_on_its_threads_and_a_features_env_can_still_fork():
     # numba's OpenMP pool binds to the runtime torch loaded first, and its launch set that runtime to one thread
-    # per core: torch.set_num_threads(1) was undone by the first step (in a fresh process: the pool launches once).
+    # per core: torch.set_num_threads(1) was undone by the first egocentric step (in a fresh process: the pool
+    # launches once). The launch waits for a parallel kernel: after a features env, a forked child can still run
+    # one (a launched GNU OpenMP pool kills a forked child that uses it).
     pytest.importorskip("torch")
     if kernels.max_threads() < 2:
         pytest.skip("one core: the launch's count and torch's are the same")
@@ -256,11 +258,17 @@ def test_the_first_env_step_leaves_torch_on_the_threads_it_was_set_to():
     import sys
 
     code = (
-        "import torch; torch.set_num_threads(1); torch.ones(4).sum(); assert torch.get_num_threads() == 1\n"
+        "import os, torch; torch.set_num_threads(1); torch.ones(4).sum(); assert torch.get_num_threads() == 1\n"
         "import numpy as np, gymnasium as gym, sweep_env\n"
-        "envs = gym.make_vec('SweepField-Small-v0', num_envs=2, obs_mode='egocentric')\n"
-        "envs.reset(seed=0); envs.step(np.zeros(2, dtype=np.int64))\n"
-        "print(torch.get_num_threads())\n"
+        "gym.make_vec('SweepField-Small-v0', num_envs=2).reset(seed=0)\n"
+        "def ego():\n"
+        "    envs = gym.make_vec('SweepField-Small-v0', num_envs=2, obs_mode='egocentric')\n"
+        "    envs.reset(seed=0); envs.step(np.zeros(2, dtype=np.int64))\n"
+        "child = os.fork()\n"
+        "if child == 0:\n"
+        "    ego(); os._exit(0)\n"
+        "print(os.waitpid(child, 0)[1])\n"
+        "ego(); print(torch.get_num_threads())\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["1"]
+    assert out.stdout.split() == ["0", "1"]  # the child's exit status, then torch's count after the parent's step

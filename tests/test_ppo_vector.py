@@ -162,12 +162,14 @@ def test_the_initial_weights_do_not_follow_the_process_thread_count():
     threads = torch.get_num_threads()
     cfg = PPOVectorConfig(obs_mode="egocentric", num_envs=1)
     weights = []
-    for n in (1, 2):
-        torch.set_num_threads(n)
-        agent = PPOVector(cfg, seed=7, env_id="SweepField-Small-v0")
-        weights.append(torch.cat([p.detach().flatten() for p in agent.net.parameters()]))
-        assert torch.get_num_threads() == n  # and the count is left as it was
-    torch.set_num_threads(threads)
+    try:
+        for n in (1, 2):
+            torch.set_num_threads(n)
+            agent = PPOVector(cfg, seed=7, env_id="SweepField-Small-v0")
+            weights.append(torch.cat([p.detach().flatten() for p in agent.net.parameters()]))
+            assert torch.get_num_threads() == n  # and the count is left as it was
+    finally:
+        torch.set_num_threads(threads)
     assert torch.equal(*weights)
 
 
@@ -267,5 +269,14 @@ def test_scale_channels_size_the_second_convolution_and_are_saved(tmp_path):
     assert PPOVector.load(tmp_path / "n.pt").net.cnn.conv[2].out_channels == 8
     with pytest.raises(ValueError, match=r"scale_channels must be an integer \[1, 256\]"):
         dataclasses.replace(narrow, scale_channels=0)
-    with pytest.raises(ValueError, match="scale_channels sizes the scale-grouped CNN: it needs cnn='scales'"):
+    with pytest.raises(ValueError, match="scale_channels=8 sizes the scale-grouped CNN: it needs obs_mode='egocen"):
         dataclasses.replace(narrow, cnn="plain")
+    with pytest.raises(ValueError, match="here obs_mode='features', cnn='auto'"):
+        PPOVectorConfig(scale_channels=8)
+    # a model saved before the config had `scale_channels` has 16 channels per scale
+    data = torch.load(tmp_path / "n.pt", weights_only=True)
+    saved = {k: v for k, v in json.loads(data["config"]).items() if k != "scale_channels"}
+    data["config"] = json.dumps(saved)
+    data["state_dict"] = PPOVector(dataclasses.replace(narrow, scale_channels=16)).net.state_dict()
+    torch.save(data, tmp_path / "old.pt")
+    assert PPOVector.load(tmp_path / "old.pt").net.cnn.conv[2].out_channels == 16

@@ -432,5 +432,5 @@ def test_deep_budget_section_scores_trials_and_applies_the_default_rules_once_al
     assert f"The rule 'narrow' ({narrow} against {scales}) waits for its trials: 0 and 3 of 3 trials scored" in md
     found |= {deep_spec(FULL, narrow, t, 10.0).key: rec([895 + 10 * t] * 120) for t in range(3)}
     md, ctx = report(found)
-    assert f"**{narrow} learns at least as well as {scales}**" in md
+    assert f"**{narrow} learns at least as well as {scales}**: 0.995 [0.980, 1.009]" in md
     assert any(f.startswith("**Egocentric CNN's width**") for f in ctx.findings)

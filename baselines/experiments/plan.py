@@ -116,7 +116,9 @@ class Plan:
     deep_steps: int | None = None
     """SB3 budget per trial; None: the steps of the LCRS (theta = 100 %) run of the same trial."""
     deep_long_agents: tuple[str, ...] = (
-        *("ppo_vector_egocentric_plain", "ppo_vector_egocentric", "ppo_vector_egocentric_2ep"),
+        "ppo_vector_egocentric_plain",
+        "ppo_vector_egocentric",
+        "ppo_vector_egocentric_2ep",
         "ppo_vector_egocentric_narrow",
     )
     """Deep learners that also train on ``deep_long_factors`` times the LCRS run's steps, ``deep_long_trials``

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -39,7 +39,7 @@ from baselines.experiments.plan import (
 )
 from baselines.experiments.plots import plot_coverage_curves, plot_step_curves, save_figure
 from baselines.experiments.protocol import TrialRecord, window_mean
-from baselines.experiments.registry import REGISTRY
+from baselines.experiments.registry import REGISTRY, AgentEntry
 from sweep_env import stats
 from sweep_env.files import read_json, write_bytes, write_text
 from sweep_env.stats import spearman
@@ -493,18 +493,22 @@ def experiment3(ctx: Context) -> list[str]:
 
 def candidate_rule(base: str, other: str) -> str | None:
     """The verdict rule that judges ``other`` as a candidate default against ``base`` (both egocentric PPOVector
-    agents), when exactly one setting tells them apart (``AgentEntry.config``, else ``PPOVectorConfig``'s
-    defaults): "cnn" for the CNN, "narrow" for the scale-grouped CNN's channels, "epochs" for the update epochs;
-    None otherwise."""
+    agents): the rule of :data:`verdicts.JUDGES` for the one ``PPOVectorConfig`` field that tells them apart
+    (``AgentEntry.config`` over the defaults; ``cnn`` as the network it means). None when no field, more than
+    one, or one no rule judges differs."""
     from baselines.ppo_vector import PPOVectorConfig
 
     a, b = REGISTRY[base], REGISTRY[other]
     if not all(e.kind == "vector" and e.target == "egocentric" for e in (a, b)):
         return None
-    cfg = [PPOVectorConfig(obs_mode="egocentric", **e.config) for e in (a, b)]
-    settings = {"cnn": "encoder", "narrow": "scale_channels", "epochs": "update_epochs"}
-    differ = [rule for rule, name in settings.items() if getattr(cfg[0], name) != getattr(cfg[1], name)]
-    return differ[0] if len(differ) == 1 else None
+
+    def settings(e: AgentEntry) -> dict[str, Any]:
+        cfg = PPOVectorConfig(obs_mode="egocentric", **e.config)
+        return {**asdict(cfg), "cnn": cfg.encoder}
+
+    sa, sb = settings(a), settings(b)
+    differ = [k for k in sa if sa[k] != sb[k]]
+    return verdicts.JUDGES.get(differ[0]) if len(differ) == 1 else None
 
 
 def deep_budget(ctx: Context) -> list[str]:

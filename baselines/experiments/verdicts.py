@@ -231,6 +231,8 @@ LEARNS_AS_WELL = {
     "narrow": "Egocentric CNN's width",
 }
 """The rules that judge a candidate default of the egocentric PPO on the 10 x run, and what each decides."""
+JUDGES = {"cnn": "cnn", "update_epochs": "epochs", "scale_channels": "narrow"}
+"""The ``PPOVectorConfig`` field each rule of :data:`LEARNS_AS_WELL` judges a candidate on."""
 
 
 def learns_as_well(rule: str, candidate: str, default: str, cand: Sequence[float], base: Sequence[float]) -> Verdict:
