@@ -88,7 +88,8 @@ class PPOVectorConfig:
     model records that, so a later default does not change it."""
     scale_channels: int = SCALE_CHANNELS
     """The channels of the scale-grouped CNN's second convolution (``cnn="scales"``), per scale: the merge layer
-    takes 3 x 16 x this many inputs. 16 by default; the rule "narrow" judges 8 (``ppo_vector_egocentric_narrow``)."""
+    takes 3 x 16 x this many inputs. 16 by default. 8 (``ppo_vector_egocentric_narrow``, 1.24x the trainer's rate)
+    did not learn as well by the rule "narrow" (docs/REPRODUCTION.md)."""
     device: str = "cpu"
     """Where the network runs: ``"cpu"`` (default), ``"auto"`` (CUDA where present, else the CPU) or ``"cuda"``
     (an error without it). Rollout buffers, GAE and the sampling generator stay on the CPU. Bit-identical

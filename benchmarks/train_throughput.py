@@ -4,8 +4,8 @@
 the time goes (env steps, rollout forward passes, GAE + updates), beside the machine's CartPole-v1 rate and
 the bare vector env's random-action rate at the same N (the ceiling the trainer approaches); egocentric maps
 with both CNNs (``PPOVectorConfig.cnn``) at one and two torch threads, and the designs of the rules "epochs" (the
-default CNN with 2 update epochs; it did not learn as well, docs/REPRODUCTION.md) and "narrow" (8 channels per
-scale in the second convolution, ``scale_channels=8``).
+default CNN with 2 update epochs) and "narrow" (8 channels per scale in the second convolution,
+``scale_channels=8``); neither learned as well (docs/REPRODUCTION.md).
 """
 
 from __future__ import annotations
