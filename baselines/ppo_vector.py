@@ -159,6 +159,11 @@ class PPOVectorConfig:
             return self.cnn
         return "scales" if self.obs_mode == "egocentric" else "plain"
 
+    def resolved(self) -> dict[str, Any]:
+        """The fields as a dict with ``cnn`` as the network it stands for (:attr:`encoder`, not ``"auto"``): what
+        a saved model records, and what tells two configs' networks and training apart."""
+        return {**asdict(self), "cnn": self.encoder}
+
     @property
     def batch_size(self) -> int:
         return self.num_envs * self.num_steps
@@ -516,7 +521,7 @@ class PPOVector:
         resumed run is therefore reproducible, but not bit-identical to one that was never interrupted.
         """
         try:
-            config = json.dumps({**asdict(self.config), "cnn": self.config.encoder})  # the network, not "auto"
+            config = json.dumps(self.config.resolved())  # the network, not "auto"
         except TypeError as err:
             raise ValueError(f"cannot save: the config's env_kwargs must be plain JSON values ({err})") from None
         buf = io.BytesIO()

@@ -87,8 +87,7 @@ def main() -> None:
 
 def _label(label: str, fields: dict[str, Any], default: PPOVectorConfig) -> str:
     """``label``, marked when ``fields`` make the egocentric default (``cnn`` compared as the network it means)."""
-    cfg = dataclasses.replace(default, **fields)
-    same = {**dataclasses.asdict(cfg), "cnn": cfg.encoder} == {**dataclasses.asdict(default), "cnn": default.encoder}
+    same = dataclasses.replace(default, **fields).resolved() == default.resolved()
     return f"{label} (default)" if same else label
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -39,7 +39,7 @@ from baselines.experiments.plan import (
 )
 from baselines.experiments.plots import plot_coverage_curves, plot_step_curves, save_figure
 from baselines.experiments.protocol import TrialRecord, window_mean
-from baselines.experiments.registry import REGISTRY, AgentEntry
+from baselines.experiments.registry import REGISTRY
 from sweep_env import stats
 from sweep_env.files import read_json, write_bytes, write_text
 from sweep_env.stats import spearman
@@ -501,12 +501,7 @@ def candidate_rule(base: str, other: str) -> str | None:
     a, b = REGISTRY[base], REGISTRY[other]
     if not all(e.kind == "vector" and e.target == "egocentric" for e in (a, b)):
         return None
-
-    def settings(e: AgentEntry) -> dict[str, Any]:
-        cfg = PPOVectorConfig(obs_mode="egocentric", **e.config)
-        return {**asdict(cfg), "cnn": cfg.encoder}
-
-    sa, sb = settings(a), settings(b)
+    sa, sb = (PPOVectorConfig(obs_mode="egocentric", **e.config).resolved() for e in (a, b))
     differ = [k for k in sa if sa[k] != sb[k]]
     return verdicts.JUDGES.get(differ[0]) if len(differ) == 1 else None
 
